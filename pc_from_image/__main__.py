@@ -1,0 +1,3 @@
+from pc_from_image.cli.app import main
+
+main()

@@ -1,0 +1,47 @@
+"""The `pcfi` command line. Thin: parse, call the library, report.
+
+Nothing here imports torch at module level: `pcfi --help` and `pcfi --version` stay fast.
+Each command lives in its own module under `pc_from_image.cli` and imports the heavy
+library code inside its function body.
+"""
+
+from __future__ import annotations
+
+import typer
+
+from pc_from_image import __version__
+from pc_from_image.cli import compare as compare_cmd
+
+app = typer.Typer(
+    name="pcfi",
+    help="Single-image 3D point clouds by depth intermediation.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _version_callback(value: bool) -> None:
+    if value:
+        typer.echo(f"pcfi {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version_callback, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Single-image 3D point clouds by depth intermediation."""
+
+
+app.command("compare")(compare_cmd.compare)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()
