@@ -1,0 +1,203 @@
+"""Point-cloud files: PLY (binary or ASCII), OBJ (vertices only) and NPZ.
+
+PLY and OBJ are written and read by trimesh; NPZ by numpy. What each format keeps:
+
+- PLY: coordinates as float32 (trimesh's PLY writer), optional uint8 RGBA colours.
+- OBJ: ``v x y z [r g b]`` lines with 8 decimals (trimesh's OBJ writer), no faces.
+- NPZ: ``points`` (N, 3) float64, lossless; optional ``colors`` (N, 3|4) uint8.
+  On load, ``points`` is read, else ``vertices`` (trimesh's attribute name), else the
+  only array in the archive.
+
+Every write is atomic (see ``pc_from_image.io.atomic``). Every load problem raises
+``CloudFileError`` with a one-line ``<file>: <reason>; <fix>`` message. A mesh file (one
+with faces) is refused by default, because mesh vertices are not a surface sample and
+would silently bias every metric; ``mesh_vertices=True`` accepts its vertices anyway.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from pc_from_image.io.atomic import atomic_path, atomic_write_bytes
+from pc_from_image.io.errors import CloudFileError
+
+CLOUD_FORMATS: tuple[str, ...] = ("ply", "ply-ascii", "obj", "npz")
+"""Names accepted by ``save_cloud(format=...)``."""
+
+_FORMAT_SUFFIX = {"ply": ".ply", "ply-ascii": ".ply", "obj": ".obj", "npz": ".npz"}
+_SUFFIX_FORMAT = {".ply": "ply", ".obj": "obj", ".npz": "npz"}
+NPZ_POINTS_KEY = "points"
+NPZ_COLORS_KEY = "colors"
+_FIX_REEXPORT = "save the points as .ply, .obj or .npz (key 'points', shape (N, 3))"
+
+
+def cloud_format(path: str | os.PathLike[str], format: str | None = None) -> str:
+    """The format to write ``path`` in: ``format`` if given (checked against the suffix), else from the suffix."""
+    suffix = Path(path).suffix.lower()
+    if format is None:
+        if suffix not in _SUFFIX_FORMAT:
+            raise ValueError(
+                f"cannot infer a point-cloud format from suffix {suffix!r} of {path}; "
+                f"use .ply, .obj or .npz or pass format= one of {CLOUD_FORMATS}"
+            )
+        return _SUFFIX_FORMAT[suffix]
+    if format not in CLOUD_FORMATS:
+        raise ValueError(f"unknown point-cloud format {format!r}; expected one of {CLOUD_FORMATS}")
+    if suffix != _FORMAT_SUFFIX[format]:
+        raise ValueError(
+            f"format {format!r} is written as {_FORMAT_SUFFIX[format]} but the path {path} ends in {suffix!r}"
+        )
+    return format
+
+
+def _check_points(points: np.ndarray) -> np.ndarray:
+    """points: (N, 3), N >= 1, finite -> float64 copy."""
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError("points must hold at least one point, got shape (0, 3)")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        raise ValueError(f"points must be finite; {int(bad.sum())} of {len(arr)} rows hold NaN or inf")
+    return arr
+
+
+def _check_colors(colors: np.ndarray, n: int) -> np.ndarray:
+    """colors: (N, 3|4), uint8-like 0..255 integers or floats in [0, 1] -> uint8 (N, 3|4)."""
+    arr = np.asarray(colors)
+    if arr.ndim != 2 or arr.shape[0] != n or arr.shape[1] not in (3, 4):
+        raise ValueError(f"colors must have shape ({n}, 3) or ({n}, 4), got {arr.shape}")
+    if np.issubdtype(arr.dtype, np.floating):
+        if not np.isfinite(arr).all() or arr.min() < 0.0 or arr.max() > 1.0:
+            raise ValueError("float colors must be finite and in [0, 1]")
+        return np.round(arr * 255.0).astype(np.uint8)
+    if np.issubdtype(arr.dtype, np.integer) or arr.dtype == np.bool_:
+        if arr.size and (arr.min() < 0 or arr.max() > 255):
+            raise ValueError(f"integer colors must be in 0..255, got [{arr.min()}, {arr.max()}]")
+        return arr.astype(np.uint8)
+    raise ValueError(f"colors must be integers 0..255 or floats in [0, 1], got dtype {arr.dtype}")
+
+
+def save_cloud(
+    path: str | os.PathLike[str],
+    points: np.ndarray,
+    colors: np.ndarray | None = None,
+    format: str | None = None,
+) -> Path:
+    """Write a point cloud atomically and return its path.
+
+    points: (N, 3) finite, N >= 1. colors: None or (N, 3|4), uint8 0..255 or float in [0, 1].
+    format: one of CLOUD_FORMATS; None infers it from the suffix (.ply -> binary PLY).
+    Raises ValueError on bad arrays, an unknown format or a suffix that does not match it.
+    """
+    fmt = cloud_format(path, format)
+    pts = _check_points(points)
+    cols = None if colors is None else _check_colors(colors, len(pts))
+    if fmt == "npz":
+        arrays = {NPZ_POINTS_KEY: pts}
+        if cols is not None:
+            arrays[NPZ_COLORS_KEY] = cols
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        return Path(path)
+
+    import trimesh
+
+    cloud = trimesh.PointCloud(pts, colors=cols)
+    if fmt == "obj":
+        data = cloud.export(file_type="obj", include_color=cols is not None)
+    else:
+        data = cloud.export(file_type="ply", encoding="ascii" if fmt == "ply-ascii" else "binary")
+    return atomic_write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
+
+
+def load_cloud(path: str | os.PathLike[str], *, mesh_vertices: bool = False) -> np.ndarray:
+    """Read a point cloud file -> points (N, 3) float64, N >= 1, all finite.
+
+    Formats: .npz via numpy (key 'points', else 'vertices', else a single array); anything
+    else through ``trimesh.load`` (PLY ASCII/binary, OBJ, and the other formats trimesh reads).
+    mesh_vertices: accept a mesh file and return its vertices (default: refuse it).
+    Raises CloudFileError (a ValueError) with a one-line '<file>: <reason>; <fix>' message.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise CloudFileError(p, "no such file", "check the path")
+    if p.is_dir():
+        raise CloudFileError(p, "is a directory, not a point-cloud file", "give the path of a .ply, .obj or .npz file")
+    if p.suffix.lower() == ".npz":
+        pts = _load_npz_points(p)
+    else:
+        pts = _load_trimesh_points(p, mesh_vertices)
+    return _checked_loaded(p, pts)
+
+
+def _load_npz_points(p: Path) -> np.ndarray:
+    try:
+        with np.load(p, allow_pickle=False) as archive:
+            keys = list(archive.files)
+            if NPZ_POINTS_KEY in keys:
+                key = NPZ_POINTS_KEY
+            elif "vertices" in keys:
+                key = "vertices"
+            elif len(keys) == 1:
+                key = keys[0]
+            else:
+                raise CloudFileError(
+                    p,
+                    f"NPZ has no '{NPZ_POINTS_KEY}' array (found {keys or 'no arrays'})",
+                    f"store the (N, 3) points under the key '{NPZ_POINTS_KEY}'",
+                )
+            return archive[key]
+    except CloudFileError:
+        raise
+    except Exception as exc:  # numpy raises several unrelated types for corrupt archives
+        raise CloudFileError(p, f"cannot be read as NPZ ({type(exc).__name__}: {exc})", _FIX_REEXPORT) from exc
+
+
+def _load_trimesh_points(p: Path, mesh_vertices: bool) -> np.ndarray:
+    import trimesh
+
+    try:
+        # process=False: keep every point and its order (no merging of duplicates).
+        loaded = trimesh.load(p, process=False)
+    except NotImplementedError as exc:
+        raise CloudFileError(p, f"unsupported file type {p.suffix or '(no suffix)'!r}", _FIX_REEXPORT) from exc
+    except Exception as exc:  # trimesh's readers raise many types for malformed files
+        raise CloudFileError(p, f"cannot be read as a point cloud ({type(exc).__name__}: {exc})", _FIX_REEXPORT) from exc
+
+    geometries = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
+    if not geometries:
+        raise CloudFileError(p, "contains no points", "write at least one point to the file")
+    parts = []
+    for geom in geometries:
+        faces = getattr(geom, "faces", None)
+        if faces is not None and len(faces) > 0 and not mesh_vertices:
+            raise CloudFileError(
+                p,
+                f"is a mesh ({len(faces)} faces), not a point cloud",
+                "sample its surface into points (e.g. trimesh.sample.sample_surface) and save those",
+            )
+        if not isinstance(geom, (trimesh.PointCloud, trimesh.Trimesh)):
+            raise CloudFileError(p, f"holds a {type(geom).__name__}, not a point cloud", _FIX_REEXPORT)
+        parts.append(np.asarray(geom.vertices, dtype=np.float64))
+    return np.concatenate(parts, axis=0)
+
+
+def _checked_loaded(p: Path, pts: np.ndarray) -> np.ndarray:
+    if not np.issubdtype(np.asarray(pts).dtype, np.number):
+        raise CloudFileError(p, f"points have non-numeric dtype {np.asarray(pts).dtype}", _FIX_REEXPORT)
+    arr = np.asarray(pts, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise CloudFileError(p, f"points have shape {arr.shape}, expected (N, 3)", _FIX_REEXPORT)
+    if arr.shape[0] == 0:
+        raise CloudFileError(p, "contains no points", "write at least one point to the file")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        raise CloudFileError(
+            p, f"{int(bad.sum())} of {len(arr)} points are NaN or inf", "remove the non-finite points and save again"
+        )
+    return np.ascontiguousarray(arr)
