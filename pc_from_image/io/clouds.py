@@ -2,7 +2,8 @@
 
 PLY and OBJ are written and read by trimesh; NPZ by numpy. What each format keeps:
 
-- PLY: coordinates as float32 (trimesh's PLY writer), optional uint8 RGBA colours.
+- PLY: coordinates as float32 (trimesh's PLY writer; ASCII PLY prints them with 8
+  decimals), optional uint8 RGBA colours.
 - OBJ: ``v x y z [r g b]`` lines with 8 decimals (trimesh's OBJ writer), no faces.
 - NPZ: ``points`` (N, 3) float64, lossless; optional ``colors`` (N, 3|4) uint8.
   On load, ``points`` is read, else ``vertices`` (trimesh's attribute name), else the
