@@ -1,15 +1,99 @@
-"""`pcfi compare PRED GT`: placeholder until the io/metrics modules land (filled by issue 2)."""
+"""`pcfi compare PRED GT`: metrics between two point-cloud files, as a table or JSON."""
 
 from __future__ import annotations
 
+import enum
 from pathlib import Path
 
 import typer
 
+from pc_from_image.cli.errors import fail
+
+
+class Protocol(str, enum.Enum):
+    """Normalisation applied to both clouds before measuring (see docs/metrics.md)."""
+
+    object = "object"
+    pix3d = "pix3d"
+
 
 def compare(
-    pred: Path = typer.Argument(..., help="Predicted cloud (.ply, .obj, .npz)."),
-    gt: Path = typer.Argument(..., help="Ground-truth cloud (.ply, .obj, .npz)."),
+    pred: Path = typer.Argument(..., help="Predicted cloud (.ply, .obj, .npz).", show_default=False),
+    gt: Path = typer.Argument(..., help="Ground-truth cloud (.ply, .obj, .npz).", show_default=False),
+    protocol: Protocol = typer.Option(
+        Protocol.object,
+        "--protocol",
+        help="Normalisation: 'object' (unit bounding sphere) or 'pix3d' (bbox centred, longest side 1).",
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the metrics as JSON instead of a table."),
+    tau: float = typer.Option(0.01, "--tau", help="F-score distance threshold, in normalised units."),
 ) -> None:
     """Metrics between two point-cloud files (Chamfer, F-score, EMD, IoU)."""
-    raise NotImplementedError
+    import math
+
+    from pc_from_image.io.clouds import load_cloud
+    from pc_from_image.io.errors import InputFileError
+
+    if not (math.isfinite(tau) and tau > 0):
+        raise fail(f"--tau: must be a positive distance, got {tau}; pass e.g. --tau 0.01")
+    try:
+        pred_points = load_cloud(pred)
+        gt_points = load_cloud(gt)
+    except InputFileError as exc:
+        raise fail(str(exc)) from None
+
+    from pc_from_image.metrics.report import compare_clouds
+
+    try:
+        result = compare_clouds(pred_points, gt_points, protocol=protocol.value, fscore_tau=tau)
+    except ValueError as exc:
+        # Clouds that load fine but cannot be measured together (e.g. a degenerate cloud).
+        message = " ".join(str(exc).split())
+        raise fail(f"{pred} vs {gt}: {message}; check that both files hold the intended clouds") from None
+
+    if as_json:
+        typer.echo(_to_json(result))
+    else:
+        _print_table(result, title=f"{pred.name} vs {gt.name} (protocol {protocol.value}, tau {tau:g})")
+
+
+def _plain(value):
+    """numpy scalars / arrays -> Python numbers / lists, recursively, for json.dumps."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    return value
+
+
+def _to_json(result: dict) -> str:
+    import json
+
+    return json.dumps(_plain(result), indent=2, allow_nan=True)
+
+
+def _rows(result: dict, prefix: str = ""):
+    """(name, value) pairs of a nested metrics dict, nested keys joined by '.'."""
+    for key, value in result.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            yield from _rows(value, prefix=f"{name}.")
+        else:
+            yield name, _plain(value)
+
+
+def _print_table(result: dict, title: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    conventions = result.get("conventions", {}) if isinstance(result.get("conventions"), dict) else {}
+    table = Table(title=title)
+    table.add_column("metric", no_wrap=True)
+    table.add_column("value", justify="right", no_wrap=True)
+    table.add_column("convention")
+    for name, value in _rows({k: v for k, v in result.items() if k != "conventions"}):
+        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        table.add_row(name, shown, str(conventions.get(name, conventions.get(name.split(".")[-1], ""))))
+    Console().print(table)
