@@ -57,7 +57,8 @@ def _random_chain(rng, K):
 def test_random_chains_keep_every_pixel_ray():
     rng = np.random.default_rng(0)
     for _ in range(200):
-        K0 = Intrinsics(*rng.uniform(50, 500, 2), *rng.uniform(0, 100, 2), int(rng.integers(10, 100)), int(rng.integers(10, 100)))
+        size = (int(v) for v in rng.integers(10, 100, size=2))
+        K0 = Intrinsics(*rng.uniform(50, 500, 2), *rng.uniform(0, 100, 2), *size)
         K1, (ax, bx, ay, by) = _random_chain(rng, K0)
         u, v = np.meshgrid(np.arange(K1.width) + 0.5, np.arange(K1.height) + 0.5)
         xs, ys = ax * u + bx, ay * v + by
