@@ -4,7 +4,7 @@ torch is imported lazily: `from pc_from_image.geometry import backproject` loads
 projection.py (and torch) on first access only, so light callers (CLI, focal rules) stay fast.
 """
 
-from pc_from_image.geometry.camera import Intrinsics
+from pc_from_image.geometry.camera import CenterParams, Intrinsics
 from pc_from_image.geometry.crop import crop_and_resize, crop_box_with_padding, mask_bbox, square_crop_box
 from pc_from_image.geometry.focal import (
     DEFAULT_FOCAL_FACTOR,
@@ -46,6 +46,7 @@ def __getattr__(name: str):
 
 
 __all__ = [
+    "CenterParams",
     "DEFAULT_FOCAL_FACTOR",
     "ExifFocalTags",
     "FocalEstimate",

@@ -73,3 +73,49 @@ class Intrinsics:
 
     def to_dict(self) -> dict:
         return {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "width": self.width, "height": self.height}
+
+
+@dataclass(frozen=True)
+class CenterParams:
+    """Where the object's centre sits in one image (the object-frame parametrisation, docs/geometry.md).
+
+    u_c, v_c: continuous pixel coordinates of the projected bounding-sphere centre.
+    z_c: depth of the centre in object units (bounding-sphere radius = 1), always > 0.
+    The batched torch layout is a (B, 3) tensor of (u_c, v_c, z_c) rows.
+    """
+
+    u_c: float
+    v_c: float
+    z_c: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.u_c) and np.isfinite(self.v_c)):
+            raise ValueError(f"u_c, v_c must be finite, got ({self.u_c}, {self.v_c})")
+        if not (np.isfinite(self.z_c) and self.z_c > 0):
+            raise ValueError(f"z_c must be finite and > 0 (centre in front of the camera), got {self.z_c}")
+
+    @classmethod
+    def from_camera_point(cls, c: np.ndarray, K: Intrinsics, radius: float = 1.0) -> "CenterParams":
+        """From the camera-frame centre c (3,), in the units of radius."""
+        x, y, z = (float(v) for v in np.asarray(c, dtype=np.float64).reshape(3))
+        if not z > 0:
+            raise ValueError(f"centre must be in front of the camera (z > 0), got z = {z}")
+        if not radius > 0:
+            raise ValueError(f"radius must be > 0, got {radius}")
+        return cls(K.fx * x / z + K.cx, K.fy * y / z + K.cy, z / radius)
+
+    def camera_position(self, K: Intrinsics) -> np.ndarray:
+        """(3,) camera-frame centre in object units: ((u_c - cx) / fx * z_c, (v_c - cy) / fy * z_c, z_c)."""
+        return np.array([(self.u_c - K.cx) / K.fx * self.z_c, (self.v_c - K.cy) / K.fy * self.z_c, self.z_c])
+
+    def to_image(self, K_old: Intrinsics, K_new: Intrinsics) -> "CenterParams":
+        """The same centre in an image derived by crop / pad / resize (K_old -> K_new); z_c is unchanged."""
+        return CenterParams(
+            K_new.cx + K_new.fx * (self.u_c - K_old.cx) / K_old.fx,
+            K_new.cy + K_new.fy * (self.v_c - K_old.cy) / K_old.fy,
+            self.z_c,
+        )
+
+    def as_vector(self) -> np.ndarray:
+        """(3,) float64 (u_c, v_c, z_c), one row of the batched (B, 3) layout."""
+        return np.array([self.u_c, self.v_c, self.z_c], dtype=np.float64)

@@ -133,7 +133,7 @@ def focal_from_35mm(focal_35mm: float, width: int, height: int, rule: str = "dia
     rule "diagonal" (used by resolve_focal): equal diagonal angle of view, the definition of
     CIPA DCG-001 that camera makers follow: f_px = f35 * hypot(W, H) / hypot(36, 24).
     rule "long-side": equal angle of view along the long side: f_px = f35 * max(W, H) / 36.
-    The two agree for 3:2 images; for 4:3 the long-side rule is 3.8 % shorter.
+    The two agree for 3:2 images; for 4:3 the long-side rule is 3.9 % shorter.
     """
     f35 = _check_positive("focal_35mm", focal_35mm)
     _check_size(width, height)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pc_from_image.geometry import Intrinsics
+from pc_from_image.geometry import CenterParams, Intrinsics
 
 
 def _ray_naive(K: Intrinsics, x: float, y: float) -> np.ndarray:
@@ -73,3 +73,34 @@ def test_crop_pad_are_inverse_shifts():
     K = Intrinsics(300.0, 310.0, 40.5, 30.25, 80, 60)
     back = K.crop(10, 7, 50, 40).pad(10, 7, 20, 13)
     assert back == K
+
+
+def test_center_params_from_camera_point_matches_matrix():
+    K = Intrinsics(120.0, 110.0, 33.0, 20.5, 64, 48)
+    c = np.array([0.3, -0.2, 2.5])  # metres
+    cp = CenterParams.from_camera_point(c, K, radius=0.5)
+    uvw = K.matrix() @ c
+    np.testing.assert_allclose([cp.u_c, cp.v_c], uvw[:2] / uvw[2], rtol=1e-14)
+    assert cp.z_c == pytest.approx(5.0)
+    np.testing.assert_allclose(cp.camera_position(K), c / 0.5, rtol=1e-14)
+    np.testing.assert_array_equal(cp.as_vector(), [cp.u_c, cp.v_c, cp.z_c])
+
+
+def test_center_params_follow_crop_chains():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        K0 = Intrinsics(*rng.uniform(50, 500, 2), *rng.uniform(0, 100, 2), 64, 48)
+        K1, (ax, bx, ay, by) = _random_chain(rng, K0)
+        cp = CenterParams(*rng.uniform(-10, 70, 2), float(rng.uniform(1.5, 5)))
+        moved = cp.to_image(K0, K1)
+        # Same camera-frame centre, and its pixel moved by the chain's own coordinate map.
+        np.testing.assert_allclose(moved.camera_position(K1), cp.camera_position(K0), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose([ax * moved.u_c + bx, ay * moved.v_c + by], [cp.u_c, cp.v_c], rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("args", [(0.0, 0.0, 0.0), (0.0, 0.0, -1.0), (float("nan"), 0.0, 1.0)])
+def test_invalid_center_params_raise(args):
+    with pytest.raises(ValueError):
+        CenterParams(*args)
+    with pytest.raises(ValueError, match="in front"):
+        CenterParams.from_camera_point(np.array([0.0, 0.0, -1.0]), Intrinsics.from_focal(1.0, 2, 2))

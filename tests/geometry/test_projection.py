@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from pc_from_image.geometry import (
+    CenterParams,
     Intrinsics,
     backproject,
     backproject_list,
@@ -162,6 +163,8 @@ def test_backproject_object_reproduces_sphere_surface():
     # The centre's pixel is the projection of c; z_c is in object units.
     torch.testing.assert_close(center[:, :2], project(c[:, None], K)[:, 0], rtol=0, atol=1e-12)
     torch.testing.assert_close(center[:, 2], c[:, 2] / r, rtol=0, atol=0)
+    scalar = CenterParams.from_camera_point(c[1].numpy(), Intrinsics(*K[1].tolist(), w, h), float(r[1]))
+    np.testing.assert_allclose(scalar.as_vector(), center[1].numpy(), rtol=1e-14)
     depth_rel = torch.where(mask, depth / r[:, None, None] - center[:, 2, None, None], torch.nan)
     points, valid = backproject_object(depth_rel, mask, K, center)
     torch.testing.assert_close(points, expected, rtol=0, atol=1e-12)
