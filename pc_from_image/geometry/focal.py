@@ -208,12 +208,14 @@ def _int_or_none(value: Any) -> int | None:
 
 
 def exif_focal_tags(exif: Any) -> ExifFocalTags:
-    """Extract the focal fields from a Pillow `Image.Exif` (IFD0 + Exif IFD) or a flat tag-id mapping.
+    """Extract the focal fields from a Pillow `Image.Exif` (IFD0 + Exif IFD), an open PIL image or a tag-id mapping.
 
     Tags are looked up in the Exif IFD first and in IFD0 second (some writers put them there).
     """
     if isinstance(exif, ExifFocalTags):
         return exif
+    if hasattr(exif, "getexif"):  # an open PIL image
+        exif = exif.getexif()
     if not isinstance(exif, Mapping) and not hasattr(exif, "get"):
         raise ValueError(f"exif must be a PIL Image.Exif, a mapping of tag ids or ExifFocalTags, got {type(exif)}")
     sub: Mapping = {}
@@ -264,7 +266,7 @@ def resolve_focal(
     EXIF FocalLength + FocalPlaneXResolution; fov_deg (horizontal); default_focal.
     User-given values are validated even when a higher-priority source wins; EXIF fields
     that are missing, zero or unusable (unit "none") fall through to the next source.
-    exif: PIL Image.Exif, a mapping of tag ids, ExifFocalTags, or None.
+    exif: PIL Image.Exif, an open PIL image, a mapping of tag ids, ExifFocalTags, or None.
     """
     _check_size(width, height)
     width, height = int(width), int(height)

@@ -86,6 +86,8 @@ def test_exif_35mm_jpeg(tmp_path):
     with Image.open(path) as im:
         est = resolve_focal(64, 48, exif=im.getexif())
     assert est.source == "exif:35mm"
+    with Image.open(path) as im:
+        assert resolve_focal(64, 48, exif=im) == est
     assert est.focal_px == pytest.approx(28.0 * math.hypot(64, 48) / math.hypot(36, 24), rel=1e-12)
 
 
