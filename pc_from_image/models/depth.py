@@ -1,0 +1,99 @@
+"""Depth intermediation network (paper §3.1): VGG-16 encoder-decoder with skips, plus a centre head.
+
+The network predicts, for an S x S crop:
+- ``depth_rel`` (B, 1, S, S): depth of the visible surface minus the depth of the object centre, in
+  object units (unit = bounding-sphere radius), zeroed outside the mask;
+- a centre code (du, dv, s) that places the object along the ray (``center_from_code``).
+
+Decoder: five 3x3 stride-2 transposed convs (256, 128, 64, 64, 64 x width) from the pool5 map
+back to S x S; after each one the encoder stage output of the same resolution (conv5_3, conv4_3,
+conv3_3, conv2_2, conv1_2) is concatenated (the paper's "skip connections link the related
+layers"). Then 1x1 convs (64, 64, 64, 1).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from pc_from_image.config import DepthNetConfig, scaled
+from pc_from_image.models.blocks import conv2d, deconv2d_x2
+from pc_from_image.models.vgg import VGGEncoder, load_torchvision_vgg16
+
+
+def center_from_code(code: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
+    """Object centre (u_c, v_c, z_c) from the centre head's code.
+
+    code: (B, 3) = (du, dv, s). K: (B, 4) crop intrinsics [fx, fy, cx, cy]. size: S.
+    Returns (B, 3): u_c = S/2 + du S/2, v_c = S/2 + dv S/2 (continuous pixel coordinates of the
+    centre's projection) and z_c = (2 fx / S) exp(s) (object units). 2 fx / S is the depth at
+    which a unit sphere spans the crop; the head learns the log-correction s. Because z_c is
+    tied to fx, a wrong focal length moves the object along the ray and changes the
+    back-projected shape, as in the paper's focal-length ablation.
+    """
+    if code.dim() != 2 or code.shape[1] != 3:
+        raise ValueError(f"code must be (B, 3), got {tuple(code.shape)}")
+    if K.shape != (code.shape[0], 4):
+        raise ValueError(f"K must be (B, 4) = ({code.shape[0]}, 4), got {tuple(K.shape)}")
+    half = size / 2.0
+    u = half + code[:, 0] * half
+    v = half + code[:, 1] * half
+    z = (2.0 * K[:, 0] / size) * torch.exp(code[:, 2])
+    return torch.stack([u, v, z], dim=1)
+
+
+def code_from_center(center: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
+    """Inverse of ``center_from_code``: center (B, 3), K (B, 4) -> code (B, 3)."""
+    half = size / 2.0
+    du = (center[:, 0] - half) / half
+    dv = (center[:, 1] - half) / half
+    s = torch.log(center[:, 2] * size / (2.0 * K[:, 0]))
+    return torch.stack([du, dv, s], dim=1)
+
+
+class DepthNet(nn.Module):
+    """(image (B, 3, S, S) normalised, mask (B, 1, S, S)) -> (depth_rel (B, 1, S, S), code (B, 3))."""
+
+    def __init__(self, cfg: DepthNetConfig) -> None:
+        super().__init__()
+        cfg.validate()
+        self.cfg = cfg
+        self.encoder = VGGEncoder(cfg, 3 + int(cfg.mask_channel))
+        dec = [scaled(c, cfg.width) for c in cfg.decoder_channels]
+        skips = self.encoder.stage_channels[::-1]  # conv5_3, conv4_3, ..., conv1_2
+        self.decoder = nn.ModuleList()
+        cin = self.encoder.out_channels
+        for cout, skip in zip(dec, skips):
+            self.decoder.append(deconv2d_x2(cin, cout, cfg.norm))
+            cin = cout + skip
+        head: list[nn.Module] = []
+        for c in cfg.head_channels:
+            head.append(conv2d(cin, scaled(c, cfg.width), 1, cfg.norm))
+            cin = scaled(c, cfg.width)
+        head.append(nn.Conv2d(cin, 1, 1))
+        self.head = nn.Sequential(*head)
+        c5 = self.encoder.out_channels
+        self.center_head = nn.Sequential(
+            nn.Linear(c5, cfg.center_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.center_hidden, 3)
+        )
+        # Start at the rule's prior: centre at the crop centre, z_c = 2 fx / S.
+        nn.init.zeros_(self.center_head[-1].weight)
+        nn.init.zeros_(self.center_head[-1].bias)
+        if cfg.pretrained:
+            state = torch.load(cfg.pretrained, map_location="cpu", weights_only=True)
+            load_torchvision_vgg16(self.encoder, state)
+
+    def forward(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        s = self.cfg.input_size
+        if image.dim() != 4 or image.shape[1:] != (3, s, s):
+            raise ValueError(f"image must be (B, 3, {s}, {s}), got {tuple(image.shape)}")
+        if mask.shape != (image.shape[0], 1, s, s):
+            raise ValueError(f"mask must be (B, 1, {s}, {s}), got {tuple(mask.shape)}")
+        m = mask.to(image.dtype)
+        x = torch.cat([image, m], dim=1) if self.cfg.mask_channel else image
+        skips, x = self.encoder(x)
+        code = self.center_head(x.mean(dim=(2, 3)))
+        for deconv, skip in zip(self.decoder, skips[::-1]):
+            x = torch.cat([deconv(x), skip], dim=1)
+        depth = self.head(x) * m
+        return depth, code

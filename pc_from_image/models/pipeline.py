@@ -1,0 +1,62 @@
+"""The full network (paper §3): depth -> back-projection -> grid encoding -> completion -> folding.
+
+Every step is differentiable (back-projection, the BPS gather, coarse = grid + delta, folding),
+so losses on the completed cloud reach the depth network; only the nearest-neighbour indices
+of the encoding and the key-point selection are discrete.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from pc_from_image.config import ModelConfig
+from pc_from_image.encoding.bps import bps_encode
+from pc_from_image.geometry.projection import backproject_object
+from pc_from_image.models.baselines.pcn import PCNCompletion
+from pc_from_image.models.completion import GridCompletion
+from pc_from_image.models.depth import DepthNet, center_from_code
+
+
+class DepthIntermediationNet(nn.Module):
+    """forward(image (B, 3, S, S) normalised, mask (B, 1, S, S), K (B, 4) crop intrinsics) -> dict.
+
+    Keys: depth_rel (B, 1, S, S), center_code (B, 3), center (B, 3) = (u_c, v_c, z_c),
+    partial (B, S*S, 3) + partial_valid (B, S*S) bool (object frame), then the completion's keys:
+    for ``completion_kind="grid"`` encoding (B, k^3, 3), delta, coarse (B, k^3, 3),
+    confidence (B, k^3) logits, keypoint_index (B, m), keypoints (B, m, 3), points (B, N, 3);
+    for ``"pcn"`` coarse = keypoints (B, m, 3) and points.
+    """
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        config.validate()
+        self.config = config
+        self.depth_net = DepthNet(config.depth)
+        if config.completion_kind == "grid":
+            self.completion: nn.Module = GridCompletion(config.completion)
+        else:
+            self.completion = PCNCompletion(config.pcn, config.completion)
+
+    def forward(self, image: torch.Tensor, mask: torch.Tensor, K: torch.Tensor) -> dict[str, torch.Tensor]:
+        if K.dim() != 2 or K.shape != (image.shape[0], 4):
+            raise ValueError(f"K must be (B, 4) = ({image.shape[0]}, 4), got {tuple(K.shape)}")
+        depth, code = self.depth_net(image, mask)
+        center = center_from_code(code, K.to(depth.dtype), self.config.depth.input_size)
+        partial, valid = backproject_object(depth[:, 0], mask[:, 0] > 0.5, K, center)
+        out = self.complete(partial, valid)
+        out.update(depth_rel=depth, center_code=code, center=center, partial=partial, partial_valid=valid)
+        return out
+
+    def complete(self, partial: torch.Tensor, valid: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """Completion stage alone: partial (B, P, 3) object frame, valid (B, P) bool or None (all valid)."""
+        if partial.dim() != 3 or partial.shape[2] != 3:
+            raise ValueError(f"partial must be (B, P, 3), got {tuple(partial.shape)}")
+        if valid is None:
+            valid = torch.ones(partial.shape[:2], dtype=torch.bool, device=partial.device)
+        if self.config.completion_kind == "pcn":
+            return self.completion(partial, valid)
+        encoding = bps_encode(partial, self.config.completion.grid_k, valid)
+        out = self.completion(encoding)
+        out["encoding"] = encoding
+        return out

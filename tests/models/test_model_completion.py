@@ -1,0 +1,99 @@
+import dataclasses
+
+import pytest
+import torch
+from torch import nn
+
+from pc_from_image.encoding.bps import grid_points
+from pc_from_image.models.completion import GridCompletion, from_volume, select_keypoints, to_volume
+from pc_from_image.models.folding import FoldingDecoder, _Fold, patch_grid
+
+
+def test_volume_layout_matches_grid_index():
+    k = 4
+    g = grid_points(k, None, torch.float32)[None]  # (1, k^3, 3), index (ix*k+iy)*k+iz
+    vol = to_volume(g, k)
+    assert vol.shape == (1, 3, k, k, k)
+    # channel 0 (x) varies along the first spatial axis only, channel 2 (z) along the last.
+    assert torch.equal(vol[0, 0, :, 1, 2], g[0, torch.arange(k) * k * k + 1 * k + 2, 0])
+    assert bool((vol[0, 0].diff(dim=1) == 0).all()) and bool((vol[0, 2].diff(dim=0) == 0).all())
+    assert torch.equal(from_volume(vol), g)
+
+
+def test_select_keypoints_matches_brute_force_with_ties():
+    torch.manual_seed(0)
+    conf = torch.randint(0, 5, (3, 40)).float()  # many ties
+    coarse = torch.randn(3, 40, 3)
+    kp, idx = select_keypoints(coarse, conf, 10)
+    for b in range(3):
+        want = sorted(range(40), key=lambda j: (-conf[b, j].item(), j))[:10]  # ties -> lower index
+        assert idx[b].tolist() == want
+        assert torch.equal(kp[b], coarse[b, want])
+    kp2, idx2 = select_keypoints(coarse.clone(), conf.clone(), 10)
+    assert torch.equal(idx, idx2) and torch.equal(kp, kp2)
+
+
+def test_select_keypoints_gradient_reaches_selected_points_only():
+    coarse = torch.randn(1, 20, 3, requires_grad=True)
+    conf = torch.randn(1, 20, requires_grad=True)
+    kp, idx = select_keypoints(coarse, conf, 5)
+    kp.sum().backward()
+    hit = torch.zeros(20, dtype=torch.bool)
+    hit[idx[0]] = True
+    assert bool((coarse.grad[0, hit] == 1).all()) and bool((coarse.grad[0, ~hit] == 0).all())
+    assert conf.grad is None  # the selection index carries no gradient
+    with pytest.raises(ValueError, match="m must be in"):
+        select_keypoints(coarse, conf, 21)
+
+
+@pytest.mark.parametrize("variant", [{}, {"skip": False}, {"deconv_kernel": 2}, {"norm": "group"}])
+def test_grid_completion_shapes(make_config, variant):
+    cfg = dataclasses.replace(make_config().completion, **variant)
+    net = GridCompletion(cfg)
+    enc = torch.randn(2, 16**3, 3)
+    out = net(enc)
+    assert out["delta"].shape == out["coarse"].shape == (2, 4096, 3)
+    assert out["confidence"].shape == (2, 4096)
+    assert out["keypoints"].shape == (2, 32, 3) and out["keypoint_index"].shape == (2, 32)
+    assert out["points"].shape == (2, 128, 3)
+    assert torch.allclose(out["coarse"], grid_points(16, None, torch.float32)[None] + out["delta"])
+    assert torch.equal(out["keypoints"], out["coarse"].gather(1, out["keypoint_index"][..., None].expand(-1, -1, 3)))
+
+
+def test_three_level_completion_on_k8(make_config):
+    cfg = dataclasses.replace(
+        make_config().completion, grid_k=8, conv_channels=(32, 64, 128), deconv_channels=(64, 32, 32), fc_sizes=(1024, 1024)
+    )
+    out = GridCompletion(cfg)(torch.randn(1, 512, 3))
+    assert out["points"].shape == (1, 128, 3)
+
+
+def test_patch_grid():
+    g = patch_grid(2, 0.05)
+    assert torch.allclose(g, torch.tensor([[-0.05, -0.05], [0.05, -0.05], [-0.05, 0.05], [0.05, 0.05]]))
+    assert patch_grid(3, 1.0).shape == (9, 2)
+
+
+def test_fold_equals_linear_on_concatenation():
+    torch.manual_seed(0)
+    fold = _Fold(2, 7, (16, 8))
+    local, key, feat = torch.randn(2, 5, 2), torch.randn(2, 5, 3), torch.randn(2, 7)
+    lin = nn.Linear(12, 16)
+    with torch.no_grad():
+        lin.weight.copy_(torch.cat([fold.point_in.weight, fold.feature_in.weight], dim=1))
+        lin.bias.copy_(fold.point_in.bias)
+    want = fold.rest(torch.relu(lin(torch.cat([local, key, feat[:, None].expand(2, 5, 7)], dim=-1))))
+    assert torch.allclose(fold(local, key, feat), want, atol=1e-6)
+
+
+def test_folding_patches_belong_to_their_keypoint():
+    dec = FoldingDecoder(6, 4, 2, (8,), 0.05)
+    last = dec.fold2.rest.net[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+    kp = torch.randn(2, 4, 3)
+    out = dec(kp, torch.randn(2, 6))
+    assert torch.equal(out, kp.repeat_interleave(4, dim=1))
+    with pytest.raises(ValueError, match=r"keypoints must be \(B, 4, 3\)"):
+        dec(torch.randn(2, 5, 3), torch.randn(2, 6))

@@ -1,0 +1,116 @@
+import dataclasses
+import math
+
+import pytest
+import torch
+from torch import nn
+
+from pc_from_image.config import DepthNetConfig, get_preset
+from pc_from_image.models.depth import DepthNet, center_from_code, code_from_center
+from pc_from_image.models.vgg import VGGEncoder, load_torchvision_vgg16
+
+
+def test_shapes_and_mask(tiny):
+    torch.manual_seed(0)
+    net = DepthNet(tiny.depth)
+    img = torch.randn(2, 3, 32, 32)
+    mask = torch.zeros(2, 1, 32, 32)
+    mask[:, :, 8:24, 4:20] = 1
+    depth, code = net(img, mask)
+    assert depth.shape == (2, 1, 32, 32) and code.shape == (2, 3)
+    assert bool((depth[mask == 0] == 0).all()) and bool((depth[mask == 1] != 0).any())
+    with pytest.raises(ValueError, match=r"image must be \(B, 3, 32, 32\)"):
+        net(torch.randn(2, 3, 64, 64), mask)
+
+
+def test_encoder_resolutions_at_224():
+    cfg = DepthNetConfig(input_size=224, width=0.125)
+    enc = VGGEncoder(cfg, 3)
+    skips, bottleneck = enc(torch.randn(1, 3, 224, 224))
+    assert [s.shape[-1] for s in skips] == [224, 112, 56, 28, 14]  # conv1_2 ... conv5_3
+    assert bottleneck.shape == (1, 64, 7, 7)  # pool5: the paper's "512 feature maps of size 7x7" at width 1/8
+
+
+def test_paper_encoder_is_vgg16():
+    # torchvision's vgg16 `features` has 14,714,688 parameters (13 convs with biases).
+    cfg = dataclasses.replace(get_preset("paper").depth, norm="none")
+    enc = VGGEncoder(cfg, 3)
+    assert sum(p.numel() for p in enc.parameters()) == 14_714_688
+    assert [c.out_channels for c in enc.convs()] == [64, 64, 128, 128, 256, 256, 256, 512, 512, 512, 512, 512, 512]
+
+
+def test_center_code_rule():
+    K = torch.tensor([[100.0, 90.0, 31.0, 33.0], [50.0, 50.0, 32.0, 32.0]])
+    c = center_from_code(torch.zeros(2, 3), K, 64)
+    assert torch.allclose(c, torch.tensor([[32.0, 32.0, 2 * 100 / 64], [32.0, 32.0, 2 * 50 / 64]]))
+    code = torch.tensor([[0.1, -0.2, 0.3], [-0.5, 0.25, -0.1]])
+    c = center_from_code(code, K, 64)
+    assert torch.allclose(c[0], torch.tensor([32 + 3.2, 32 - 6.4, 2 * 100 / 64 * math.exp(0.3)]))
+    assert torch.allclose(code_from_center(c, K, 64), code, atol=1e-6)
+    # A 20 % longer focal length moves the object 20 % further along the ray.
+    c2 = center_from_code(code, K * torch.tensor([1.2, 1.2, 1.0, 1.0]), 64)
+    assert torch.allclose(c2[:, 2], 1.2 * c[:, 2])
+
+
+def test_centre_head_starts_at_prior(tiny):
+    net = DepthNet(tiny.depth)
+    _, code = net(torch.randn(3, 3, 32, 32), torch.ones(3, 1, 32, 32))
+    assert bool((code == 0).all())
+
+
+def _torchvision_layout(bn: bool) -> nn.Sequential:
+    """The module layout of torchvision's vgg16(_bn).features, built here (torchvision is not installed)."""
+    layers, cin = [], 3
+    for v in [64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M"]:
+        if v == "M":
+            layers.append(nn.MaxPool2d(2, 2))
+        else:
+            layers.append(nn.Conv2d(cin, v, 3, padding=1))
+            if bn:
+                layers.append(nn.BatchNorm2d(v))
+            layers.append(nn.ReLU(inplace=True))
+            cin = v
+    return nn.Sequential(*layers)
+
+
+@pytest.mark.parametrize("bn", [False, True])
+def test_load_torchvision_vgg16_reproduces_features(bn):
+    torch.manual_seed(0)
+    ref = _torchvision_layout(bn).eval()
+    with torch.no_grad():
+        for m in ref.modules():
+            if isinstance(m, nn.BatchNorm2d):
+                m.running_mean.uniform_(-0.1, 0.1)
+                m.running_var.uniform_(0.5, 1.5)
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.uniform_(-0.1, 0.1)
+            if isinstance(m, nn.Conv2d):
+                m.bias.uniform_(-0.1, 0.1)
+    state = {f"features.{k}": v for k, v in ref.state_dict().items()}
+    cfg = DepthNetConfig(input_size=32, norm="batch" if bn else "none", mask_channel=True)
+    enc = VGGEncoder(cfg, 4)
+    load_torchvision_vgg16(enc, state)
+    enc.eval()
+    x = torch.randn(1, 3, 32, 32)
+    with torch.no_grad():
+        skips, bottleneck = enc(torch.cat([x, torch.rand(1, 1, 32, 32)], dim=1))  # mask channel starts at zero weight
+        want = ref(x)
+        want_conv5_3 = ref[:-1](x)
+    assert torch.allclose(bottleneck, want, atol=1e-5, rtol=1e-4)
+    assert torch.allclose(skips[4], want_conv5_3, atol=1e-5, rtol=1e-4)
+
+
+def test_load_rejects_mismatch():
+    state = {f"features.{k}": v for k, v in _torchvision_layout(False).state_dict().items()}
+    with pytest.raises(ValueError, match="BatchNorms"):
+        load_torchvision_vgg16(VGGEncoder(DepthNetConfig(input_size=32, norm="batch"), 3), state)
+    with pytest.raises(ValueError, match="width = 1.0"):
+        load_torchvision_vgg16(VGGEncoder(DepthNetConfig(input_size=32, width=0.5, norm="none"), 3), state)
+
+
+def test_pretrained_path_is_loaded(tmp_path):
+    state = {f"features.{k}": v for k, v in _torchvision_layout(False).state_dict().items()}
+    path = tmp_path / "vgg16.pth"
+    torch.save(state, path)
+    net = DepthNet(DepthNetConfig(input_size=32, norm="none", mask_channel=False, pretrained=str(path)))
+    assert torch.equal(net.encoder.convs()[0].weight, state["features.0.weight"])
