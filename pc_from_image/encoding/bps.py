@@ -1,0 +1,152 @@
+"""Unit 3D grid basis point set encoding (paper §3.2, eq. 1; Prokudin et al. 2019, "Efficient
+learning on point clouds with basis point sets").
+
+Grid. ``grid_points(k)`` are the k^3 cell centres of the cube [-1, 1]^3 split into k cells per axis,
+i.e. coordinate ``c_i = -1 + (2 i + 1) / k`` for i = 0..k-1 on every axis. The cube is the box around
+the unit bounding sphere of the object frame (origin at the bounding-sphere centre, unit = its radius,
+see docs/geometry.md), so every object point lies inside the grid's extent.
+
+Ordering. Row ``j = (ix * k + iy) * k + iz`` holds the point ``(c_ix, c_iy, c_iz)`` (x slowest, z
+fastest: ``np.meshgrid(c, c, c, indexing="ij")`` flattened in C order). Hence a per-grid-point tensor
+``(B, k^3, C)`` becomes the 3D-CNN volume ``(B, C, k, k, k)`` with axes (D, H, W) = (x, y, z) by
+``values.transpose(1, 2).reshape(B, C, k, k, k)`` (``grid_to_volume``) and back by ``volume_to_grid``.
+
+Encoding. ``delta_j = x_{n(j)} - b_j`` with ``n(j) = argmin_i |x_i - b_j|``: the index is found
+without gradient, the gather ``x_{n(j)}`` is differentiable, so a loss on the encoding reaches the
+input points (end-to-end training through the back-projected depth).
+
+Search (chosen by measurement, 2-core Xeon, torch 2 threads, k=32 -> 32768 grid points against
+N=1024 input points, median ms per cloud; bench/encoding.py prints the current numbers):
+
+    cloud             bare cKDTree(points).query(grid)  ours (leafsize 32, sliding midpoint)  torch.cdist chunked
+    uniform cube           11.0                              11.0                                 47
+    sphere surface         19.3                              17.4                                 47
+    visible hemisphere     20.6                              17.9                                 47
+    3 faces of a box       16.7                              15.8                                 47
+
+A KD-tree on the N input points queried by the fixed grid wins: the cdist brute force touches all
+33.5 M pairs, and a voxel/octree trick (query only the corners of grid blocks and fill a block when all
+eight corners share one nearest point, exact because Voronoi cells are convex) was slower (21-25 ms):
+near a surface the cells are smaller than a block, so almost every grid point still needs a query.
+Far-away grid points are the expensive queries; a sliding-midpoint tree with 32-point leaves prunes
+them better than the default balanced 16-point tree, which is why ours is a little faster than the bare
+query. ``workers=2`` halves the time on an idle machine but not when the two cores are shared (DESIGN.md),
+so the default is 1. point-cloud-utils' nanoflann query is about 2x faster still, but it is not a
+dependency of the package (bench/encoding.py reports it for reference).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+GRID_EXTENT = (-1.0, 1.0)
+"""The grid spans this interval on every axis (the box around the object frame's unit sphere)."""
+
+_LEAFSIZE = 32
+_BALANCED = False
+
+
+def grid_coordinates(k: int) -> np.ndarray:
+    """k -> (k,) float64 cell centres of [-1, 1] split into k cells: -1 + (2 i + 1) / k."""
+    if not isinstance(k, (int, np.integer)) or isinstance(k, bool) or k < 1:
+        raise ValueError(f"grid size k must be a positive integer, got {k!r}")
+    lo, hi = GRID_EXTENT
+    return lo + (np.arange(k, dtype=np.float64) + 0.5) * ((hi - lo) / k)
+
+
+@lru_cache(maxsize=8)
+def _grid_np(k: int) -> np.ndarray:
+    c = grid_coordinates(k)
+    grid = np.stack(np.meshgrid(c, c, c, indexing="ij"), axis=-1).reshape(-1, 3)
+    grid = np.ascontiguousarray(grid)
+    grid.setflags(write=False)  # cached and shared: nobody may modify it
+    return grid
+
+
+def grid_points(k: int, device: torch.device | str | None = None, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+    """k -> (k^3, 3) grid basis points, row (ix * k + iy) * k + iz = (c_ix, c_iy, c_iz)."""
+    return torch.tensor(_grid_np(k), device=device, dtype=dtype)
+
+
+def grid_to_volume(values: torch.Tensor, k: int) -> torch.Tensor:
+    """values: (B, k^3, C) per grid point -> (B, C, k, k, k) volume with axes (x, y, z)."""
+    if values.dim() != 3 or values.shape[1] != k**3:
+        raise ValueError(f"values must be (B, k^3={k**3}, C), got {tuple(values.shape)}")
+    b, _, c = values.shape
+    return values.transpose(1, 2).reshape(b, c, k, k, k)
+
+
+def volume_to_grid(volume: torch.Tensor) -> torch.Tensor:
+    """volume: (B, C, k, k, k) with axes (x, y, z) -> (B, k^3, C) in grid_points order."""
+    if volume.dim() != 5 or not (volume.shape[2] == volume.shape[3] == volume.shape[4]):
+        raise ValueError(f"volume must be (B, C, k, k, k), got {tuple(volume.shape)}")
+    b, c = volume.shape[:2]
+    return volume.reshape(b, c, -1).transpose(1, 2)
+
+
+def _check_points(points: torch.Tensor, valid: torch.Tensor | None) -> None:
+    if not isinstance(points, torch.Tensor) or points.dim() != 3 or points.shape[2] != 3:
+        shape = tuple(points.shape) if isinstance(points, torch.Tensor) else type(points).__name__
+        raise ValueError(f"points must be a (B, N, 3) tensor, got {shape}")
+    if not points.is_floating_point():
+        raise ValueError(f"points must be floating point, got {points.dtype}")
+    if points.shape[1] == 0:
+        raise ValueError("points has N=0 points per cloud; every cloud needs at least one valid point")
+    if valid is not None:
+        if not isinstance(valid, torch.Tensor) or valid.dtype != torch.bool or tuple(valid.shape) != tuple(points.shape[:2]):
+            got = (tuple(valid.shape), valid.dtype) if isinstance(valid, torch.Tensor) else type(valid).__name__
+            raise ValueError(f"valid must be a bool tensor of shape {tuple(points.shape[:2])}, got {got}")
+
+
+def bps_nearest_indices(
+    points: torch.Tensor, k: int = 32, valid: torch.Tensor | None = None, workers: int = 1
+) -> torch.Tensor:
+    """Nearest input point of every grid point, without gradient.
+
+    points: (B, N, 3) in the object frame; valid: (B, N) bool or None (all valid); invalid points are
+    never chosen. Returns (B, k^3) int64 indices into N, on points.device. Ties go to whichever point
+    scipy's cKDTree reports first. Raises ValueError for a cloud with no valid point or a non-finite
+    valid coordinate.
+    """
+    _check_points(points, valid)
+    grid = _grid_np(k)
+    pts = points.detach().to("cpu").numpy()
+    vmask = None if valid is None else valid.detach().to("cpu").numpy()
+    out = np.empty((pts.shape[0], grid.shape[0]), dtype=np.int64)
+    for b in range(pts.shape[0]):
+        if vmask is None:
+            cloud, keep = pts[b], None
+        else:
+            keep = np.flatnonzero(vmask[b])
+            if keep.size == 0:
+                raise ValueError(f"cloud {b} has no valid point; bps_encode needs at least one per cloud")
+            cloud = pts[b][keep]
+        if not np.isfinite(cloud).all():
+            raise ValueError(f"cloud {b} has a NaN or inf coordinate among its valid points")
+        _, idx = cKDTree(cloud, leafsize=_LEAFSIZE, balanced_tree=_BALANCED).query(grid, workers=workers)
+        out[b] = idx if keep is None else keep[idx]
+    return torch.from_numpy(out).to(points.device)
+
+
+def bps_encode(
+    points: torch.Tensor,
+    k: int = 32,
+    valid: torch.Tensor | None = None,
+    *,
+    return_indices: bool = False,
+    workers: int = 1,
+) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+    """Grid BPS encoding (paper eq. 1): delta_j = nearest input point - b_j.
+
+    points: (B, N, 3); valid: (B, N) bool or None. Returns delta (B, k^3, 3) in points' dtype and
+    device, differentiable w.r.t. points (gather), and with return_indices also the (B, k^3) int64
+    nearest-point indices. grid_points(k) + delta recovers the chosen input points up to float rounding.
+    """
+    idx = bps_nearest_indices(points, k, valid, workers=workers)
+    nearest = torch.gather(points, 1, idx.unsqueeze(-1).expand(-1, -1, 3))
+    delta = nearest - grid_points(k, points.device, points.dtype)
+    return (delta, idx) if return_indices else delta
