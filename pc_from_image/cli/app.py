@@ -11,6 +11,7 @@ import typer
 
 from pc_from_image import __version__
 from pc_from_image.cli import compare as compare_cmd
+from pc_from_image.cli import synth as synth_cmd
 
 app = typer.Typer(
     name="pcfi",
@@ -37,6 +38,7 @@ def _root(
 
 
 app.command("compare")(compare_cmd.compare)
+app.command("synth")(synth_cmd.synth)
 
 
 def main() -> None:
