@@ -149,9 +149,9 @@ class SynthDataset(Dataset):
     def __getitem__(self, index: int) -> dict:
         o, v = self.locate(int(index))
         a = self._object(o)
-        R = np.asarray(a["R"][v], dtype=np.float64)
-        K = np.asarray(a["K"][v], dtype=np.float64)
-        c = np.asarray(a["c"][v], dtype=np.float64)
+        R = np.array(a["R"][v], dtype=np.float64)
+        K = np.array(a["K"][v], dtype=np.float64)
+        c = np.array(a["c"][v], dtype=np.float64)
         points = np.asarray(a["points"], dtype=np.float64) @ R.T
         rgb = torch.from_numpy(np.array(a["rgb"][v]))
         return {

@@ -109,7 +109,9 @@ def _json_default(value):
 
 def _npy_bytes(arr: np.ndarray) -> bytes:
     buf = io.BytesIO()
-    np.lib.format.write_array(buf, np.ascontiguousarray(arr), allow_pickle=False)
+    arr = np.asarray(arr)
+    # not np.ascontiguousarray: it turns 0-d arrays (the JSON meta string) into 1-d ones
+    np.lib.format.write_array(buf, arr if arr.flags.c_contiguous else arr.copy(order="C"), allow_pickle=False)
     return buf.getvalue()
 
 
@@ -179,7 +181,7 @@ def read_object(path: Path) -> ObjectRecord:
     """Load an object file written by write_object (no pickle is ever loaded)."""
     path = Path(path)
     with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(str(z["meta"]))
+        meta = json.loads(str(z["meta"][()]))
         if meta.get("format") != FORMAT_NAME or meta.get("format_version") != FORMAT_VERSION:
             raise ValueError(
                 f"{path}: format {meta.get('format')!r} v{meta.get('format_version')} is not "
