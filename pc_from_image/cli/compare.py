@@ -15,6 +15,7 @@ class Protocol(str, enum.Enum):
 
     object = "object"
     pix3d = "pix3d"
+    none = "none"
 
 
 def compare(
@@ -23,7 +24,8 @@ def compare(
     protocol: Protocol = typer.Option(
         Protocol.object,
         "--protocol",
-        help="Normalisation: 'object' (unit bounding sphere) or 'pix3d' (bbox centred, longest side 1).",
+        help="Normalisation: 'object' (GT bounding sphere -> unit sphere), 'pix3d' (each cloud bbox-centred, "
+        "longest side 1) or 'none' (clouds as given).",
     ),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics as JSON instead of a table."),
     tau: float = typer.Option(0.01, "--tau", help="F-score distance threshold, in normalised units."),
@@ -85,15 +87,20 @@ def _rows(result: dict, prefix: str = ""):
 
 
 def _print_table(result: dict, title: str) -> None:
+    """Numbers as rows (metric, value, convention); text entries such as the unit go in the caption."""
     from rich.console import Console
     from rich.table import Table
 
-    conventions = result.get("conventions", {}) if isinstance(result.get("conventions"), dict) else {}
-    table = Table(title=title)
+    conventions = result.get("conventions") if isinstance(result.get("conventions"), dict) else {}
+    rows = list(_rows({k: v for k, v in result.items() if k != "conventions"}))
+    notes = [f"{name}: {value}" for name, value in rows if isinstance(value, str)]
+    table = Table(title=title, caption="; ".join(notes) or None)
     table.add_column("metric", no_wrap=True)
     table.add_column("value", justify="right", no_wrap=True)
     table.add_column("convention")
-    for name, value in _rows({k: v for k, v in result.items() if k != "conventions"}):
+    for name, value in rows:
+        if isinstance(value, str):
+            continue
         shown = f"{value:.6g}" if isinstance(value, float) else str(value)
         table.add_row(name, shown, str(conventions.get(name, conventions.get(name.split(".")[-1], ""))))
     Console().print(table)

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from pc_from_image.cli.app import app
 from pc_from_image.io.clouds import load_cloud, save_cloud
 
-runner = CliRunner()
+runner = CliRunner(env={"COLUMNS": "160"})  # rich wraps to the terminal width
 
 
 def _leaves(d, prefix=""):
@@ -34,7 +34,7 @@ def _run(*args):
     return runner.invoke(app, ["compare", *map(str, args)])
 
 
-@pytest.mark.parametrize("protocol", ["object", "pix3d"])
+@pytest.mark.parametrize("protocol", ["object", "pix3d", "none"])
 def test_json_equals_compare_clouds(clouds, protocol):
     from pc_from_image.metrics.report import compare_clouds
 
@@ -54,24 +54,32 @@ def test_json_equals_compare_clouds(clouds, protocol):
 
 
 def test_tau_changes_fscore(clouds):
-    pred, gt = clouds
-    a = json.loads(_run(pred, gt, "--json", "--tau", "0.001").stdout)
-    b = json.loads(_run(pred, gt, "--json", "--tau", "0.5").stdout)
-    fa = {k: v for k, v in _leaves(a) if "fscore" in k.lower() or k.lower().startswith("f")}
-    fb = {k: v for k, v in _leaves(b) if k in fa}
-    assert fa and fa != fb
+    pred, gt = clouds  # pred = gt + 0.02 noise on the unit sphere
+    tight = json.loads(_run(pred, gt, "--json", "--tau", "0.001").stdout)
+    loose = json.loads(_run(pred, gt, "--json", "--tau", "0.5").stdout)
+    assert loose["fscore@0.5"] == 1.0
+    assert 0.0 <= tight["fscore@0.001"] < 0.5
+    assert tight["chamfer_l2"] == loose["chamfer_l2"]
 
 
 def test_identical_clouds_give_zero_chamfer(clouds):
     _, gt = clouds
     res = _run(gt, gt, "--json")
     assert res.exit_code == 0, res.output
-    leaves = dict(_leaves(json.loads(res.stdout)))
-    chamfer = {k: v for k, v in leaves.items() if "cd" in k.lower().split(".")[-1] or "chamfer" in k.lower()}
-    assert chamfer, leaves
-    for key, value in chamfer.items():
-        if isinstance(value, (int, float)):
-            assert value == pytest.approx(0.0, abs=1e-12), key
+    out = json.loads(res.stdout)
+    for key in ["chamfer_l2", "chamfer_l1", "emd"]:
+        assert out[key] == pytest.approx(0.0, abs=1e-12), key
+    assert out["scaled"]["CD x1000"] == pytest.approx(0.0, abs=1e-9)
+    assert out["scaled"]["EMD x1000"] == pytest.approx(0.0, abs=1e-9)
+    assert out["fscore@0.01"] == 1.0 and out["iou_32"] == pytest.approx(1.0)
+
+
+def test_scaled_is_raw_times_1000(clouds):
+    pred, gt = clouds
+    out = json.loads(_run(pred, gt, "--json").stdout)
+    assert out["chamfer_l2"] > 0
+    assert out["scaled"]["CD x1000"] == pytest.approx(1000 * out["chamfer_l2"], rel=1e-12)
+    assert out["scaled"]["EMD x1000"] == pytest.approx(1000 * out["emd"], rel=1e-12)
 
 
 def test_table_lists_metrics(clouds):
@@ -84,8 +92,12 @@ def test_table_lists_metrics(clouds):
 
     want = compare_clouds(load_cloud(pred), load_cloud(gt), protocol="object", fscore_tau=0.01)
     for key, value in _leaves(want):
+        if key.startswith("conventions."):
+            continue
+        assert key.split(".")[-1] in res.stdout, key
         if isinstance(value, float):
             assert f"{value:.6g}" in res.stdout, key
+    assert "paper eq. 4" in res.stdout  # the convention column is filled from compare_clouds
 
 
 def _assert_one_line_error(res, path):
