@@ -135,3 +135,12 @@ def test_bad_options(clouds):
     assert res.exit_code == 2 and res.stderr.startswith("error: --tau:") and len(res.stderr.strip().splitlines()) == 1
     res = _run(pred, gt, "--protocol", "nyu")
     assert res.exit_code == 2  # typer's usage error
+
+
+def test_unmeasurable_pair_is_a_one_line_error(tmp_path):
+    # loads fine, but a single point has no bounding sphere to normalise by
+    one = save_cloud(tmp_path / "one.ply", np.zeros((1, 3)))
+    res = _run(one, one)
+    assert res.exit_code == 2 and res.stdout == ""
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {one} vs {one}: ")
