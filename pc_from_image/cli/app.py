@@ -12,6 +12,7 @@ import typer
 from pc_from_image import __version__
 from pc_from_image.cli import compare as compare_cmd
 from pc_from_image.cli import synth as synth_cmd
+from pc_from_image.cli import train as train_cmd
 
 app = typer.Typer(
     name="pcfi",
@@ -39,6 +40,7 @@ def _root(
 
 app.command("compare")(compare_cmd.compare)
 app.command("synth")(synth_cmd.synth)
+app.command("train")(train_cmd.train)
 
 
 def main() -> None:

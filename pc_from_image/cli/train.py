@@ -1,0 +1,94 @@
+"""`pcfi train --stage S --data DIR --out RUN`: one training stage (docs/training.md).
+
+Thin: every option is one field of training.config.TrainConfig. Under torchrun
+(`torchrun --nproc_per_node=N -m pc_from_image.training ...` or `torchrun $(which pcfi) train ...`)
+each process runs this command and training.loop joins the job.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pc_from_image.cli.errors import fail
+
+
+def train(
+    stage: str = typer.Option("joint", "--stage", help="depth | completion | joint | psgn | pcn."),
+    data: Path = typer.Option(..., "--data", help="Data set folder (from `pcfi synth`).", show_default=False),
+    out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
+    preset: str = typer.Option("cpu", "--preset", help="Model preset (cpu, paper)."),
+    overrides: list[str] = typer.Option(None, "--set", help="Model-config override KEY=VALUE, e.g. depth.width=0.25 (repeatable)."),
+    categories: list[str] = typer.Option(None, "--categories", help="Categories to train on (repeat or comma-separate); default all."),
+    steps: int = typer.Option(1000, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),
+    batch_size: int = typer.Option(8, "--batch-size", help="Samples per step per process."),
+    lr: float = typer.Option(1e-4, "--lr", help="Adam learning rate."),
+    lr_schedule: str = typer.Option("constant", "--lr-schedule", help="constant | cosine (to 0 at --steps)."),
+    warmup_steps: int = typer.Option(0, "--warmup-steps", help="Linear learning-rate warm-up steps."),
+    grad_clip: float = typer.Option(0.0, "--grad-clip", help="Clip the gradient norm to this; 0 = off."),
+    seed: int = typer.Option(0, "--seed", help="Seed of initialisation and data order."),
+    gt_points: int = typer.Option(2048, "--gt-points", help="Ground-truth points per sample."),
+    eval_every: int = typer.Option(500, "--eval-every", help="Validate every this many steps (and at the end); 0 = end only."),
+    val_items: int = typer.Option(0, "--val-items", help="Validate on this many val views (evenly spaced); 0 = all."),
+    log_every: int = typer.Option(20, "--log-every", help="Training record in log.jsonl every this many steps."),
+    checkpoint_every_s: float = typer.Option(300.0, "--checkpoint-every-s", help="Seconds between periodic last.pt writes."),
+    weights: list[str] = typer.Option(None, "--weight", help="Loss weight NAME=VALUE over the stage's defaults, e.g. projection=0.1 (repeatable)."),
+    num_workers: int = typer.Option(0, "--num-workers", help="DataLoader worker processes."),
+    preload: str = typer.Option("memory", "--preload", help="memory | memmap | lazy."),
+    device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
+    amp: bool = typer.Option(False, "--amp/--no-amp", help="Mixed precision (fp16 on cuda, bf16 on cpu)."),
+    init_from: Path = typer.Option(None, "--init-from", help="Checkpoint of an earlier stage to start from."),
+    resume: bool = typer.Option(False, "--resume", help="Continue OUT/last.pt at its step."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar."),
+) -> None:
+    """Train one stage: depth / completion pretraining, joint end-to-end, or a baseline."""
+    from pc_from_image.training.config import TrainConfig, parse_assignments
+
+    try:
+        cfg = TrainConfig(
+            stage=stage,
+            data=str(data),
+            out=str(out),
+            preset=preset,
+            overrides=parse_assignments(overrides or [], "--set"),
+            categories=tuple(c.strip() for item in (categories or []) for c in item.split(",") if c.strip()),
+            steps=steps,
+            batch_size=batch_size,
+            lr=lr,
+            lr_schedule=lr_schedule,
+            warmup_steps=warmup_steps,
+            grad_clip=grad_clip,
+            seed=seed,
+            gt_points=gt_points,
+            eval_every=eval_every,
+            val_items=val_items,
+            log_every=log_every,
+            checkpoint_every_s=checkpoint_every_s,
+            loss_weights=parse_assignments(weights or [], "--weight"),
+            num_workers=num_workers,
+            preload=preload,
+            device=device,
+            amp=amp,
+            init_from=str(init_from) if init_from else None,
+            resume=resume,
+            progress=progress,
+        ).validate()
+    except ValueError as exc:
+        raise fail(str(exc)) from None
+
+    from rich.console import Console
+
+    from pc_from_image.training.loop import train as run_training
+
+    console = Console(stderr=True)
+    try:
+        result = run_training(cfg, console=console)
+    except (ValueError, FileNotFoundError) as exc:
+        raise fail(" ".join(str(exc).split())) from None
+    best = result.metrics.get("best") or {}
+    line = f"{cfg.stage}: step {result.step} -> {Path(cfg.out) / 'last.pt'}"
+    if best.get("score") is not None:
+        line += f"; best val {best['name']} {best['score']:.5g} at step {best['step']} ({Path(cfg.out) / 'best.pt'})"
+    if result.is_main:
+        console.print(line)

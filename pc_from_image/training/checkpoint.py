@@ -1,0 +1,202 @@
+"""Checkpoint files: written atomically, read with ``torch.load(weights_only=True)`` (data, never code).
+
+A checkpoint is one dict of plain values and tensors (docs/training.md):
+
+    format "pcfi-checkpoint", format_version, package_version,
+    model_kind "pipeline" (DepthIntermediationNet) | "psgn" (PSGN baseline), stage,
+    config {"model": ModelConfig.to_dict(), "train": TrainConfig.to_dict()},
+    preprocessing {input_size, mean, std, mask_channel},
+    model (state dict), optimizer (state dict), scaler (GradScaler state or None),
+    step, rng {torch, numpy, python, cuda}, metrics {train, val, best_score, best_step}
+
+Every failure to use a file is a ``CheckpointError`` whose message names the file.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+from pc_from_image import __version__
+from pc_from_image.config import ModelConfig
+from pc_from_image.io.atomic import atomic_path
+from pc_from_image.io.errors import InputFileError
+
+FORMAT = "pcfi-checkpoint"
+FORMAT_VERSION = 1
+MODEL_KINDS = ("pipeline", "psgn")
+_REQUIRED = ("format_version", "model_kind", "stage", "config", "preprocessing", "model", "step")
+
+# Which model-config sections decide the weights of each top-level sub-network: a sub-network of
+# a checkpoint can start another run when its sections are equal (stages chain via init_from).
+COMPONENTS: dict[str, dict[str, tuple[str, ...]]] = {
+    "pipeline": {"depth_net": ("depth",), "completion": ("completion_kind", "completion", "pcn")},
+    "psgn": {"": ("depth", "psgn")},
+}
+
+
+class CheckpointError(InputFileError):
+    """A checkpoint that is missing, truncated, not ours, or made for another model config."""
+
+
+def _fail(path: str | os.PathLike[str], reason: str, fix: str) -> CheckpointError:
+    return CheckpointError(path, reason, fix)
+
+
+def build_model(kind: str, model_cfg: ModelConfig) -> nn.Module:
+    """The network a checkpoint of ``kind`` holds, freshly initialised from ``model_cfg``."""
+    if kind == "pipeline":
+        from pc_from_image.models.pipeline import DepthIntermediationNet
+
+        return DepthIntermediationNet(model_cfg)
+    if kind == "psgn":
+        from pc_from_image.models.baselines.psgn import PSGN
+
+        return PSGN(model_cfg)
+    raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
+
+
+def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
+    """Write ``payload`` (see the module docstring) to ``path`` atomically; returns the path.
+
+    The format keys are filled in here. A reader never sees a half-written file: the bytes go to
+    a temporary file in the same folder, which is renamed over ``path`` once complete.
+    """
+    path = Path(path)
+    data = {"format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__, **payload}
+    with atomic_path(path) as tmp:
+        torch.save(data, tmp)
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """Read and check a checkpoint; tensors go to ``map_location``. Raises CheckpointError."""
+    path = Path(path)
+    if not path.is_file():
+        raise _fail(path, "no such checkpoint file", "check the path (a run folder holds last.pt and best.pt)")
+    try:
+        ckpt = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - torch raises many types for a bad zip / pickle
+        raise _fail(
+            path,
+            f"not a readable checkpoint (truncated or corrupt: {type(exc).__name__}: {exc})",
+            "use another checkpoint, e.g. best.pt instead of last.pt, or retrain",
+        ) from None
+    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+        raise _fail(path, f"not a {FORMAT} file", "give a checkpoint written by `pcfi train`")
+    missing = [k for k in _REQUIRED if k not in ckpt]
+    if missing:
+        raise _fail(path, f"checkpoint lacks {missing}", "the file is damaged or from another tool; retrain")
+    if ckpt["format_version"] != FORMAT_VERSION:
+        raise _fail(
+            path,
+            f"checkpoint format v{ckpt['format_version']} is not v{FORMAT_VERSION}",
+            f"use pcfi {ckpt.get('package_version', '?')} or retrain with this version",
+        )
+    if ckpt["model_kind"] not in MODEL_KINDS:
+        raise _fail(path, f"unknown model kind {ckpt['model_kind']!r}", f"expected one of {MODEL_KINDS}")
+    cfg = ckpt["config"]
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("model"), dict):
+        raise _fail(path, "checkpoint has no model config", "the file is damaged; retrain")
+    return ckpt
+
+
+def model_config_of(ckpt: dict[str, Any], path: str | os.PathLike[str]) -> ModelConfig:
+    """The ModelConfig stored in a loaded checkpoint (CheckpointError if this version cannot read it)."""
+    try:
+        return ModelConfig.from_dict(ckpt["config"]["model"])
+    except ValueError as exc:
+        raise _fail(path, f"stored model config is not readable by this version ({exc})", "retrain with this version") from None
+
+
+def config_differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted keys where two plain config dicts differ, as "key (a vs b)" strings, sorted."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out: list[str] = []
+        for key in sorted(set(a) | set(b)):
+            name = f"{prefix}.{key}" if prefix else str(key)
+            if key not in a or key not in b:
+                out.append(f"{name} ({a.get(key, '<missing>')!r} vs {b.get(key, '<missing>')!r})")
+            else:
+                out.extend(config_differences(a[key], b[key], name))
+        return out
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        a, b = list(a), list(b)
+    return [] if a == b else [f"{prefix} ({a!r} vs {b!r})"]
+
+
+def check_model_config(ckpt: dict[str, Any], model_cfg: ModelConfig, path: str | os.PathLike[str], what: str) -> None:
+    """CheckpointError naming the differing keys unless the stored model config equals ``model_cfg``."""
+    stored = ckpt["config"]["model"]
+    wanted = model_cfg.to_dict()
+    diff = config_differences(stored, wanted)
+    if diff:
+        shown = ", ".join(diff[:6]) + (f", ... ({len(diff)} in all)" if len(diff) > 6 else "")
+        preset = ckpt["config"].get("train", {}).get("preset", "?")
+        raise _fail(
+            path,
+            f"checkpoint (preset {preset!r}) was made for another model config than {what}: "
+            f"differs in {shown} (checkpoint vs wanted)",
+            "use the same --preset/--set options as the run that wrote it, or another checkpoint",
+        )
+
+
+def load_state(model: nn.Module, state: dict[str, torch.Tensor], path: str | os.PathLike[str]) -> None:
+    """model.load_state_dict(state, strict=True), with a CheckpointError naming the file on mismatch."""
+    try:
+        model.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        first = str(exc).strip().splitlines()
+        detail = " ".join(line.strip() for line in first[:3])
+        raise _fail(path, f"weights do not fit the network ({detail})", "the checkpoint is from another model version; retrain") from None
+
+
+def load_model(path: str | os.PathLike[str], device: str | torch.device = "cpu") -> tuple[nn.Module, dict[str, Any]]:
+    """(network in eval mode on ``device``, the checkpoint dict) rebuilt from the stored config."""
+    ckpt = load_checkpoint(path, map_location="cpu")
+    model_cfg = model_config_of(ckpt, path)
+    model = build_model(ckpt["model_kind"], model_cfg)
+    load_state(model, ckpt["model"], path)
+    return model.to(device).eval(), ckpt
+
+
+def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig) -> tuple[list[str], dict[str, list[str]]]:
+    """Which sub-networks of a checkpoint fit a network of ``kind`` built from ``model_cfg``.
+
+    Returns (names of matching components, {other component: its differing config keys}). A
+    component matches when the checkpoint is of the same kind and every config section that
+    decides its weights is equal.
+    """
+    if ckpt["model_kind"] != kind:
+        return [], {name: [f"model kind ({ckpt['model_kind']!r} vs {kind!r})"] for name in COMPONENTS[kind]}
+    stored, wanted = ckpt["config"]["model"], model_cfg.to_dict()
+    ok: list[str] = []
+    bad: dict[str, list[str]] = {}
+    for name, sections in COMPONENTS[kind].items():
+        diff = [d for s in sections for d in config_differences(stored.get(s), wanted.get(s), s)]
+        if diff:
+            bad[name] = diff
+        else:
+            ok.append(name)
+    return ok, bad
+
+
+def load_components(model: nn.Module, ckpt: dict[str, Any], components: list[str], path: str | os.PathLike[str]) -> None:
+    """Copy the weights of the named top-level sub-networks ("" = all) from a checkpoint into model."""
+    own = model.state_dict()
+    state = {}
+    for key, value in ckpt["model"].items():
+        if any(c == "" or key.startswith(c + ".") for c in components):
+            state[key] = value
+    expected = [k for k in own if any(c == "" or k.startswith(c + ".") for c in components)]
+    missing = sorted(set(expected) - set(state))
+    extra = sorted(set(state) - set(own))
+    shape = sorted(k for k in state if k in own and own[k].shape != state[k].shape)
+    if missing or extra or shape:
+        detail = f"missing {missing[:3]}, unexpected {extra[:3]}, wrong shape {shape[:3]}"
+        raise _fail(path, f"weights of {components} do not fit the network ({detail})", "retrain the earlier stage with this version")
+    model.load_state_dict(state, strict=False)

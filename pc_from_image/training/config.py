@@ -1,0 +1,174 @@
+"""Typed configuration of one training run (`pcfi train`); every CLI option is one field.
+
+A run is one stage of the schedule (docs/training.md): ``depth`` and ``completion`` pretrain the
+two networks separately, ``joint`` trains the pipeline end to end, ``psgn`` and ``pcn`` train the
+baselines. The network itself is a named preset (``pc_from_image.config.PRESETS``) plus dotted
+overrides such as ``{"depth.width": 0.25}``.
+
+This module imports no torch, so the CLI can build and validate a config cheaply.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+STAGES = ("depth", "completion", "joint", "psgn", "pcn")
+DEVICES = ("auto", "cpu", "cuda")
+PRELOADS = ("memory", "memmap", "lazy")
+LR_SCHEDULES = ("constant", "cosine")
+
+
+@dataclass
+class TrainConfig:
+    """One training run: what to train, on which data, for how long, where to write it."""
+
+    stage: str = "joint"  # depth | completion | joint | psgn | pcn (docs/training.md)
+    data: str = ""  # data set folder (manifest.json, as written by `pcfi synth`)
+    out: str = ""  # run folder: last.pt, best.pt, log.jsonl, config.json
+    preset: str = "cpu"  # model preset name (pc_from_image.config.PRESETS)
+    overrides: dict[str, Any] = field(default_factory=dict)  # dotted model-config keys -> value, e.g. depth.width
+    categories: tuple[str, ...] = ()  # categories to train on; empty = all in the data set
+    steps: int = 1000  # optimizer steps to reach (a resumed run continues up to this step)
+    batch_size: int = 8  # samples per step per process (global batch = batch_size x world size)
+    lr: float = 1e-4  # Adam learning rate (peak, after warm-up)
+    lr_schedule: str = "constant"  # constant | cosine (decays to 0 at `steps`)
+    warmup_steps: int = 0  # linear learning-rate warm-up from 0 over this many steps
+    grad_clip: float = 0.0  # clip the global gradient norm to this value; 0 = off
+    seed: int = 0  # seeds torch, numpy, python and the data order
+    gt_points: int = 2048  # ground-truth surface points per sample for the Chamfer / grid targets
+    eval_every: int = 500  # validate on the val split every this many steps (and at the end); 0 = end only
+    val_items: int = 0  # validate on the first this many val items; 0 = the whole val split
+    log_every: int = 20  # write a training record to log.jsonl every this many steps
+    checkpoint_every_s: float = 300.0  # wall-clock seconds between periodic last.pt writes
+    loss_weights: dict[str, float] = field(default_factory=dict)  # overrides of the stage's LossWeights fields
+    num_workers: int = 0  # DataLoader worker processes (0 = load in the training process)
+    preload: str = "memory"  # memory (decode all now) | memmap (decode once to DATA/cache) | lazy
+    device: str = "auto"  # auto (cuda when present) | cpu | cuda
+    amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
+    init_from: str | None = None  # checkpoint of a previous stage whose matching networks start this one
+    resume: bool = False  # continue OUT/last.pt at its step with its optimizer and RNG state
+    progress: bool = True  # show the rich progress bar (rank 0 only)
+
+    def validate(self) -> "TrainConfig":
+        """Check every field; returns self. Raises ValueError with the offending field and value."""
+        if self.stage not in STAGES:
+            raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
+        if not self.data:
+            raise ValueError("data: a data set folder is required")
+        if not self.out:
+            raise ValueError("out: a run folder is required")
+        for name in ("steps", "batch_size", "gt_points", "log_every"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("eval_every", "val_items", "num_workers", "warmup_steps"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr}")
+        if self.grad_clip < 0:
+            raise ValueError(f"grad_clip must be >= 0, got {self.grad_clip}")
+        if not self.checkpoint_every_s > 0:
+            raise ValueError(f"checkpoint_every_s must be > 0, got {self.checkpoint_every_s}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+        if self.device not in DEVICES:
+            raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
+        if self.preload not in PRELOADS:
+            raise ValueError(f"preload must be one of {PRELOADS}, got {self.preload!r}")
+        known = _loss_weight_names()
+        unknown = sorted(set(self.loss_weights) - set(known))
+        if unknown:
+            raise ValueError(f"loss_weights: unknown terms {unknown}; known: {sorted(known)}")
+        for name, value in self.loss_weights.items():
+            if name != "confidence_sigma" and (not isinstance(value, (int, float)) or value < 0):
+                raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
+        if not isinstance(self.overrides, dict) or not all(isinstance(k, str) for k in self.overrides):
+            raise ValueError(f"overrides must map dotted keys to values, got {self.overrides!r}")
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (lists, numbers, strings, None): safe for JSON and weights_only checkpoints."""
+        d = dataclasses.asdict(self)
+        d["categories"] = list(self.categories)
+        return json.loads(json.dumps(d))
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+        """Inverse of to_dict; unknown keys are an error."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown train config keys {unknown}; known: {sorted(names)}")
+        d = dict(d)
+        if "categories" in d:
+            d["categories"] = tuple(d["categories"])
+        return cls(**d)
+
+
+def _loss_weight_names() -> list[str]:
+    from pc_from_image.losses.joint import LossWeights
+
+    return [f.name for f in dataclasses.fields(LossWeights)]
+
+
+def parse_assignments(items: list[str] | tuple[str, ...], what: str) -> dict[str, Any]:
+    """["a.b=1", "c=x"] -> {"a.b": 1, "c": "x"}; values are JSON when they parse, else strings."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"{what}: expected KEY=VALUE, got {item!r}")
+        try:
+            out[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            out[key] = raw.strip()
+    return out
+
+
+def apply_overrides(model_cfg: Any, overrides: dict[str, Any]) -> Any:
+    """A copy of a ModelConfig with dotted keys set ("depth.width" -> cfg.depth.width), validated.
+
+    Values are coerced to the type of the field they replace (int -> float, list -> tuple);
+    an unknown key or a value of the wrong kind raises ValueError naming the key.
+    """
+    cfg = copy.deepcopy(model_cfg)
+    for key, value in overrides.items():
+        parts = key.split(".")
+        target = cfg
+        for i, name in enumerate(parts):
+            if not dataclasses.is_dataclass(target) or name not in {f.name for f in dataclasses.fields(target)}:
+                where = ".".join(parts[:i]) or "model"
+                choices = sorted(f.name for f in dataclasses.fields(target)) if dataclasses.is_dataclass(target) else []
+                raise ValueError(f"override {key!r}: {where} has no field {name!r}; choose from {choices}")
+            if i < len(parts) - 1:
+                target = getattr(target, name)
+        name = parts[-1]
+        setattr(target, name, _coerce(getattr(target, name), value, key))
+    return cfg.validate()
+
+
+def _coerce(current: Any, value: Any, key: str) -> Any:
+    if dataclasses.is_dataclass(current):
+        raise ValueError(f"override {key!r} names a section; set one of its fields, e.g. {key}.width")
+    if isinstance(current, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"override {key!r} must be true or false, got {value!r}")
+        return value
+    if isinstance(current, float) and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(current, int) and isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if isinstance(current, tuple):
+        if not isinstance(value, (list, tuple)):
+            raise ValueError(f"override {key!r} must be a list like {list(current)}, got {value!r}")
+        return tuple(value)
+    if isinstance(current, str) and isinstance(value, str):
+        return value
+    if current is None or (isinstance(current, str) and value is None):
+        return value
+    raise ValueError(f"override {key!r} must be a {type(current).__name__} like {current!r}, got {value!r}")

@@ -1,0 +1,479 @@
+"""The training loop: ``train(cfg)`` runs one stage (docs/training.md), alone or under torchrun.
+
+Order of one run: join the torchrun job (if any) -> build the network from preset + overrides ->
+start it from ``init_from`` (matching sub-networks) or continue ``OUT/last.pt`` (``resume``) ->
+Adam on the stage's parameters -> steps over a seeded, resumable data order -> validation on the
+``val`` split every ``eval_every`` steps (best.pt keeps the lowest score) -> last.pt every
+``checkpoint_every_s`` seconds and at the end. Only rank 0 writes files.
+
+Determinism: the data order of epoch e is DistributedSampler(seed, epoch e), and a resumed run
+skips the batches already done in its epoch, so (with the same thread count) N + M steps
+resumed equal N + M steps in one go.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data import DataLoader, DistributedSampler, Subset
+
+from pc_from_image.io.atomic import atomic_write_text
+from pc_from_image.losses.joint import LossWeights, joint_loss
+from pc_from_image.training.checkpoint import (
+    CheckpointError,
+    build_model,
+    check_model_config,
+    load_checkpoint,
+    load_components,
+    load_state,
+    matching_components,
+    save_checkpoint,
+)
+from pc_from_image.training.config import TrainConfig
+from pc_from_image.training.distributed import DistContext, all_reduce_sum, setup_distributed, teardown
+from pc_from_image.training.rng import capture_rng, restore_rng, seed_everything
+from pc_from_image.training.samples import TrainingSamples
+from pc_from_image.training.stages import (
+    StageForward,
+    model_config_for,
+    model_kind,
+    score_name,
+    set_mode,
+    set_trainable,
+    stage_weights,
+)
+
+LAST = "last.pt"
+BEST = "best.pt"
+LOG = "log.jsonl"
+CONFIG = "config.json"
+_PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
+
+
+@dataclass
+class TrainResult:
+    """What a finished ``train`` call leaves behind (on every rank)."""
+
+    step: int  # the step the run stopped at
+    out: Path  # the run folder
+    model: nn.Module  # the trained network (not the DDP wrapper), on the training device
+    metrics: dict[str, Any] = field(default_factory=dict)  # last train losses, last val metrics, best
+    rank: int = 0  # this process's rank (0 = the one that wrote the files)
+    world_size: int = 1  # processes in the job
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+
+def learning_rate(cfg: TrainConfig, step: int) -> float:
+    """Learning rate of the update that takes the run from ``step`` to ``step + 1``."""
+    scale = min(1.0, (step + 1) / cfg.warmup_steps) if cfg.warmup_steps else 1.0
+    if cfg.lr_schedule == "cosine":
+        scale *= 0.5 * (1.0 + math.cos(math.pi * min(step, cfg.steps) / cfg.steps))
+    return cfg.lr * scale
+
+
+def epoch_batches(sampler: DistributedSampler, epoch: int, batch_size: int, skip: int = 0) -> list[list[int]]:
+    """This rank's full batches of ``epoch`` (sampler order), without the first ``skip``."""
+    sampler.set_epoch(epoch)
+    order = list(sampler)
+    n = len(order) // batch_size
+    return [order[i * batch_size : (i + 1) * batch_size] for i in range(skip, n)]
+
+
+def to_device(batch: dict[str, Any], device: torch.device) -> dict[str, Any]:
+    return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+
+
+def as_float32(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Losses run in float32 even when the forward ran under autocast."""
+    return {k: v.float() if isinstance(v, torch.Tensor) and v.is_floating_point() else v for k, v in outputs.items()}
+
+
+def autocast(device: torch.device, enabled: bool):
+    """fp16 on CUDA, bf16 on the CPU (the CPU has no fast fp16 kernels)."""
+    dtype = torch.float16 if device.type == "cuda" else torch.bfloat16
+    return torch.autocast(device_type=device.type, dtype=dtype, enabled=enabled)
+
+
+def evenly_spaced(n_items: int, count: int) -> list[int]:
+    """``count`` indices spread over range(n_items) (all of them when count is 0 or >= n_items)."""
+    if count <= 0 or count >= n_items:
+        return list(range(n_items))
+    return sorted(set(np.linspace(0, n_items - 1, count).round().astype(int).tolist()))
+
+
+class _JsonlLog:
+    """Appends one JSON object per line; rank 0 only (others get a no-op)."""
+
+    def __init__(self, path: Path, enabled: bool) -> None:
+        self.path = path
+        self.enabled = enabled
+
+    def write(self, record: dict[str, Any]) -> None:
+        if not self.enabled:
+            return
+        line = json.dumps({"time": round(time.time(), 3), **record}, sort_keys=True) + "\n"
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write(line)
+
+
+class _Progress:
+    """The rich progress bar with the running losses (rank 0, and only when asked for)."""
+
+    def __init__(self, enabled: bool, total: int, start: int, console=None) -> None:
+        self.bar = None
+        if not enabled:
+            return
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.bar = Progress(
+            TextColumn("[bold]train"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[losses]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=console or Console(stderr=True),
+        )
+        self.task = self.bar.add_task("steps", total=total, completed=start, losses="")
+        self.bar.start()
+
+    def update(self, step: int, losses: dict[str, float]) -> None:
+        if self.bar is not None:
+            text = " ".join(f"{k} {v:.4g}" for k, v in losses.items())
+            self.bar.update(self.task, completed=step, losses=text)
+
+    def print(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.console.print(text)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def train(cfg: TrainConfig, console=None) -> TrainResult:
+    """Run one training stage as ``cfg`` says; see the module docstring. Returns on every rank."""
+    cfg.validate()
+    ctx = setup_distributed(cfg.device)
+    try:
+        return _Run(cfg, ctx, console).run()
+    finally:
+        teardown(ctx)
+
+
+class _Run:
+    def __init__(self, cfg: TrainConfig, ctx: DistContext, console) -> None:
+        self.cfg = cfg
+        self.ctx = ctx
+        self.console = console
+        self.out = Path(cfg.out)
+        self.device = ctx.device
+        self.use_amp = bool(cfg.amp)
+
+    # --- set-up ---------------------------------------------------------------------------------
+
+    def _resume_checkpoint(self) -> dict[str, Any] | None:
+        last = self.out / LAST
+        if self.cfg.resume:
+            if not last.is_file():
+                raise CheckpointError(last, "--resume was given but the run folder has no last.pt", "drop --resume to start a new run")
+            return load_checkpoint(last, map_location="cpu")
+        if last.exists():
+            raise ValueError(f"{self.out} already holds a run ({LAST}); pass --resume to continue it or choose another --out")
+        return None
+
+    def _build(self) -> None:
+        cfg = self.cfg
+        self.model_cfg = model_config_for(cfg)
+        self.kind = model_kind(cfg.stage)
+        self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights)
+        self.resumed = self._resume_checkpoint()
+        seed_everything(cfg.seed)
+        self.model = build_model(self.kind, self.model_cfg)
+        self.init_report: dict[str, Any] = {}
+        if self.resumed is not None:
+            path = self.out / LAST
+            if self.resumed["stage"] != cfg.stage or self.resumed["model_kind"] != self.kind:
+                raise CheckpointError(
+                    path, f"the run in this folder is stage {self.resumed['stage']!r}, not {cfg.stage!r}", f"resume with --stage {self.resumed['stage']}"
+                )
+            check_model_config(self.resumed, self.model_cfg, path, "this run")
+            load_state(self.model, self.resumed["model"], path)
+        elif cfg.init_from:
+            self._init_from(Path(cfg.init_from))
+        self.model.to(self.device)
+        self.params = set_trainable(self.model, cfg.stage)
+        self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr)
+        self.scaler = torch.amp.GradScaler("cuda", enabled=self.use_amp and self.device.type == "cuda")
+        self.step = 0
+        self.best: dict[str, Any] = {"score": None, "step": None}
+        if self.resumed is not None:
+            path = self.out / LAST
+            try:
+                self.optimizer.load_state_dict(self.resumed["optimizer"])
+            except (ValueError, KeyError, RuntimeError) as exc:
+                raise CheckpointError(path, f"optimizer state does not fit ({exc})", "the checkpoint is from another version; retrain") from None
+            if self.resumed.get("scaler") and self.scaler.is_enabled():
+                self.scaler.load_state_dict(self.resumed["scaler"])
+            self.step = int(self.resumed["step"])
+            metrics = self.resumed.get("metrics") or {}
+            self.best = dict(metrics.get("best") or self.best)
+        self.forward = StageForward(self.model, cfg.stage)
+        self.ddp: nn.Module = self.forward
+        if self.ctx.distributed:
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            # static_graph: the set of parameters that get gradients is the same every step, even when
+            # a zero loss weight leaves a head unused.
+            self.ddp = DistributedDataParallel(self.forward, device_ids=ids, static_graph=True)
+
+    def _init_from(self, path: Path) -> None:
+        ckpt = load_checkpoint(path, map_location="cpu")
+        ok, bad = matching_components(ckpt, self.kind, self.model_cfg)
+        if not ok:
+            shown = "; ".join(f"{name or 'network'}: {', '.join(d[:3])}" for name, d in bad.items())
+            raise CheckpointError(
+                path,
+                f"no sub-network of this checkpoint (preset {ckpt['config'].get('train', {}).get('preset', '?')!r}) fits "
+                f"this run (checkpoint vs wanted: {shown})",
+                "use the same --preset/--set options as the earlier stage",
+            )
+        load_components(self.model, ckpt, ok, path)
+        self.init_report = {"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": ok, "fresh": sorted(bad)}
+
+    def _data(self) -> None:
+        from pc_from_image.data.dataset import SynthDataset
+
+        cfg = self.cfg
+        cats = list(cfg.categories) or None
+        preload = _PRELOAD[cfg.preload]
+        dt = bool(self.weights.projection)
+        train_views = SynthDataset(cfg.data, "train", categories=cats, preload=preload, n_points=cfg.gt_points)
+        self.train_set = TrainingSamples(train_views, self.model_cfg, with_silhouette_dt=dt)
+        val_views = SynthDataset(cfg.data, "val", categories=cats, preload=preload, n_points=cfg.gt_points)
+        val_set = TrainingSamples(val_views, self.model_cfg, with_silhouette_dt=dt)
+        picked = evenly_spaced(len(val_set), cfg.val_items)
+        self.val_count = len(picked)
+        self.val_set = Subset(val_set, picked[self.ctx.rank :: self.ctx.world_size])
+        self.sampler = DistributedSampler(
+            self.train_set, num_replicas=self.ctx.world_size, rank=self.ctx.rank, shuffle=True, seed=cfg.seed, drop_last=True
+        )
+        self.batches_per_epoch = len(self.sampler) // cfg.batch_size
+        if self.batches_per_epoch == 0:
+            raise ValueError(
+                f"the train split of {cfg.data} has {len(self.train_set)} views ({len(self.sampler)} per process), "
+                f"fewer than --batch-size {cfg.batch_size}; lower the batch size or render more objects"
+            )
+
+    def _loader(self, dataset, batch_sampler, epoch: int) -> DataLoader:
+        cfg = self.cfg
+        # A private generator: creating a loader must not consume the global RNG (resume = same stream).
+        gen = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
+        return DataLoader(
+            dataset,
+            batch_sampler=batch_sampler,
+            num_workers=cfg.num_workers,
+            generator=gen,
+            pin_memory=self.device.type == "cuda",
+        )
+
+    # --- files ----------------------------------------------------------------------------------
+
+    def _payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
+        return {
+            "model_kind": self.kind,
+            "stage": self.cfg.stage,
+            "config": {"model": self.model_cfg.to_dict(), "train": self.cfg.to_dict()},
+            "preprocessing": self.model_cfg.preprocessing(),
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "scaler": self.scaler.state_dict() if self.scaler.is_enabled() else None,
+            "step": self.step,
+            "rng": capture_rng(),
+            "metrics": metrics,
+            "world_size": self.ctx.world_size,
+        }
+
+    def _save(self, name: str, metrics: dict[str, Any]) -> None:
+        if self.ctx.is_main:
+            save_checkpoint(self.out / name, self._payload(metrics))
+            self.log.write({"event": "checkpoint", "step": self.step, "file": name})
+
+    # --- evaluation -----------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def evaluate(self) -> dict[str, float] | None:
+        """Mean losses over the (picked) val items, reduced over ranks; None when the split is empty."""
+        if self.val_count == 0:
+            return None
+        cfg = self.cfg
+        set_mode(self.model, cfg.stage, training=False)
+        sums: dict[str, float] = {}
+        n = 0
+        if len(self.val_set):
+            order = list(range(len(self.val_set)))
+            batches = [order[i : i + cfg.batch_size] for i in range(0, len(order), cfg.batch_size)]
+            for batch in self._loader(self.val_set, batches, 0):
+                batch = to_device(batch, self.device)
+                with autocast(self.device, self.use_amp):
+                    outputs = self.forward(batch)
+                total, parts = joint_loss(as_float32(outputs), batch, self.weights)
+                b = batch["image"].shape[0]
+                for k, v in {"total": total.detach(), **parts}.items():
+                    sums[k] = sums.get(k, 0.0) + float(v) * b
+                n += b
+        names = ["total", *[k for k in self._term_names()]]
+        vec = torch.tensor([sums.get(k, 0.0) for k in names] + [float(n)], dtype=torch.float64)
+        if self.ctx.distributed and self.device.type == "cuda":
+            vec = all_reduce_sum(vec.to(self.device), self.ctx).cpu()
+        else:
+            vec = all_reduce_sum(vec, self.ctx)
+        count = float(vec[-1])
+        return {k: float(vec[i]) / count for i, k in enumerate(names)}
+
+    def _term_names(self) -> list[str]:
+        w = self.weights
+        names = [n for n in ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection") if getattr(w, n)]
+        return names
+
+    # --- the loop -------------------------------------------------------------------------------
+
+    def train_step(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """One optimizer update on one batch (already on the device); returns (total, parts)."""
+        cfg = self.cfg
+        lr = learning_rate(cfg, self.step)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+        set_mode(self.model, cfg.stage, training=True)
+        with autocast(self.device, self.use_amp):
+            outputs = self.ddp(batch)
+        total, parts = joint_loss(as_float32(outputs), batch, self.weights)
+        if not bool(torch.isfinite(total)):
+            raise FloatingPointError(
+                f"non-finite loss at step {self.step}: " + ", ".join(f"{k}={float(v):.4g}" for k, v in parts.items())
+            )
+        self.optimizer.zero_grad(set_to_none=True)
+        self.scaler.scale(total).backward()
+        if cfg.grad_clip:
+            self.scaler.unscale_(self.optimizer)
+            torch.nn.utils.clip_grad_norm_(self.params, cfg.grad_clip)
+        self.scaler.step(self.optimizer)
+        self.scaler.update()
+        self.step += 1
+        return total.detach(), parts
+
+    def run(self) -> TrainResult:
+        cfg, ctx = self.cfg, self.ctx
+        if ctx.is_main:
+            self.out.mkdir(parents=True, exist_ok=True)
+        self._build()
+        self._data()
+        self.log = _JsonlLog(self.out / LOG, ctx.is_main)
+        if self.resumed is not None:
+            restore_rng(self.resumed["rng"])
+        if ctx.is_main:
+            atomic_write_text(
+                self.out / CONFIG,
+                json.dumps({"train": cfg.to_dict(), "model": self.model_cfg.to_dict(), "loss_weights": self.weights.to_dict()}, indent=1) + "\n",
+            )
+        n_total = sum(p.numel() for p in self.model.parameters())
+        self.log.write({
+            "event": "resume" if self.resumed is not None else "start",
+            "step": self.step,
+            "stage": cfg.stage,
+            "world_size": ctx.world_size,
+            "device": str(self.device),
+            "amp": self.use_amp,
+            "parameters": n_total,
+            "trained_parameters": sum(p.numel() for p in self.params),
+            "train_views": len(self.train_set),
+            "val_views": self.val_count,
+            "loss_weights": self.weights.to_dict(),
+            "init_from": self.init_report or None,
+        })
+        progress = _Progress(cfg.progress and ctx.is_main, cfg.steps, self.step, self.console)
+        if self.init_report:
+            progress.print(f"init_from {self.init_report['path']}: loaded {self.init_report['loaded']}, fresh {self.init_report['fresh']}")
+        train_metrics: dict[str, float] = {}
+        val_metrics: dict[str, float] | None = None
+        window: dict[str, float] = {}
+        window_steps = 0
+        window_time = 0.0
+        last_eval = self.step if self.resumed is not None else -1
+        last_save = time.monotonic()
+        try:
+            while self.step < cfg.steps:
+                epoch, done = divmod(self.step, self.batches_per_epoch)
+                loader = self._loader(self.train_set, epoch_batches(self.sampler, epoch, cfg.batch_size, done), epoch)
+                t0 = time.perf_counter()
+                for batch in loader:
+                    total, parts = self.train_step(to_device(batch, self.device))
+                    values = {"total": float(total), **{k: float(v) for k, v in parts.items()}}
+                    for k, v in values.items():
+                        window[k] = window.get(k, 0.0) + v
+                    window_steps += 1
+                    t1 = time.perf_counter()
+                    window_time += t1 - t0
+                    progress.update(self.step, values)
+                    if self.step % cfg.log_every == 0 or self.step == cfg.steps:
+                        train_metrics = {k: v / window_steps for k, v in window.items()}
+                        self.log.write({
+                            "event": "train",
+                            "step": self.step,
+                            "epoch": epoch,
+                            "lr": learning_rate(cfg, self.step - 1),
+                            "loss": train_metrics,
+                            "samples_per_s": window_steps * cfg.batch_size * ctx.world_size / max(window_time, 1e-9),
+                        })
+                        window, window_steps, window_time = {}, 0, 0.0
+                    if cfg.eval_every and self.step % cfg.eval_every == 0 and self.step < cfg.steps:
+                        val_metrics = self._validate(train_metrics)
+                        last_eval = self.step
+                    if time.monotonic() - last_save >= cfg.checkpoint_every_s and self.step < cfg.steps:
+                        self._save(LAST, self._metrics(train_metrics, val_metrics))
+                        last_save = time.monotonic()
+                    if self.step >= cfg.steps:
+                        break
+                    t0 = time.perf_counter()
+        except KeyboardInterrupt:
+            if not ctx.distributed and self.step > 0:
+                self._save(LAST, self._metrics(train_metrics, val_metrics))
+                self.log.write({"event": "interrupted", "step": self.step})
+            progress.stop()
+            raise
+        if last_eval != self.step:
+            val_metrics = self._validate(train_metrics)
+        metrics = self._metrics(train_metrics, val_metrics)
+        self._save(LAST, metrics)
+        self.log.write({"event": "end", "step": self.step, "best": self.best})
+        progress.stop()
+        return TrainResult(self.step, self.out, self.model, metrics, ctx.rank, ctx.world_size)
+
+    def _metrics(self, train_metrics: dict[str, float], val_metrics: dict[str, float] | None) -> dict[str, Any]:
+        return {"train": dict(train_metrics), "val": dict(val_metrics) if val_metrics else None, "best": dict(self.best)}
+
+    def _validate(self, train_metrics: dict[str, float]) -> dict[str, float] | None:
+        val = self.evaluate()
+        if val is None:
+            self.log.write({"event": "val", "step": self.step, "skipped": "the val split is empty"})
+            return None
+        score = val[score_name(self.cfg.stage)]
+        improved = self.best["score"] is None or score < self.best["score"]
+        if improved:
+            self.best = {"score": score, "step": self.step, "name": score_name(self.cfg.stage)}
+        self.log.write({"event": "val", "step": self.step, "metrics": val, "score": score, "best": improved, "items": self.val_count})
+        if improved:
+            self._save(BEST, self._metrics(train_metrics, val))
+        return val

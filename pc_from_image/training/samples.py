@@ -1,0 +1,100 @@
+"""Data set items -> network inputs and training targets (the object-frame parametrisation).
+
+For every view of ``SynthDataset`` (S_data x S_data) this yields, at the network's input size S:
+
+    image (3, S, S) float32        normalised with the model config's mean / std
+    mask (1, S, S) bool            silhouette (also the network's mask input)
+    K (4,) float32                 [fx, fy, cx, cy] of the S x S image
+    gt_center (3,) float32         (u_c, v_c, z_c) of the object centre (geometry.projection)
+    gt_depth_rel (1, S, S) float32 camera z minus z_c inside the mask, 0 outside (object units)
+    gt_points (N, 3) float32       ground-truth surface samples, view object frame
+    silhouette_dt (S, S) float32   pixel distance to the silhouette (only when L_p is on)
+    category, object (int64)
+
+When S_data != S the image is resized with OpenCV "area"/"linear", mask and depth with exact
+nearest neighbour (so a depth value always comes with its own mask bit), and K and the centre
+are carried exactly through the resize by pc_from_image.geometry. Render the data at the
+model's input size to avoid the resize altogether.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from pc_from_image.config import ModelConfig
+from pc_from_image.geometry.camera import CenterParams, Intrinsics
+from pc_from_image.geometry.crop import crop_and_resize
+
+
+def relative_depth(depth: torch.Tensor, mask: torch.Tensor, z_c: torch.Tensor | float) -> torch.Tensor:
+    """depth - z_c inside the mask, exactly 0 outside: depth, mask (..., H, W); z_c scalar -> (..., H, W)."""
+    if depth.shape != mask.shape:
+        raise ValueError(f"depth and mask must share a shape, got {tuple(depth.shape)} and {tuple(mask.shape)}")
+    return torch.where(mask, depth - z_c, torch.zeros((), dtype=depth.dtype))
+
+
+def resize_view(
+    image: np.ndarray, mask: np.ndarray, depth: np.ndarray, K: np.ndarray, center: np.ndarray, size: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One view resized from S_data to ``size``: image (S, S, 3) float, mask (S, S) bool, depth (S, S),
+    K (4,), center (3,) (u_c, v_c, z_c) -> the same at ``size`` (K and centre exact)."""
+    s = image.shape[0]
+    if image.shape[:2] != (s, s) or mask.shape != (s, s) or depth.shape != (s, s):
+        raise ValueError(f"image, mask and depth must be square and equal-sized, got {image.shape}, {mask.shape}, {depth.shape}")
+    k_old = Intrinsics(float(K[0]), float(K[1]), float(K[2]), float(K[3]), s, s)
+    box = (0, 0, s)
+    img, k_new = crop_and_resize(image.astype(np.float32), k_old, box, size)
+    msk, _ = crop_and_resize(mask.astype(bool), k_old, box, size, "nearest")
+    dep, _ = crop_and_resize(depth.astype(np.float32), k_old, box, size, "nearest")
+    c = CenterParams(float(center[0]), float(center[1]), float(center[2])).to_image(k_old, k_new)
+    k_vec = np.array([k_new.fx, k_new.fy, k_new.cx, k_new.cy])
+    return img, msk, dep, k_vec, c.as_vector()
+
+
+class TrainingSamples(Dataset):
+    """A view data set (SynthDataset or a Subset of it) as network inputs + targets (module docstring).
+
+    model_cfg decides S and the normalisation; with_silhouette_dt adds the distance field L_p needs
+    (computed here, so DataLoader workers do it off the training process).
+    """
+
+    def __init__(self, views: Dataset, model_cfg: ModelConfig, with_silhouette_dt: bool = False) -> None:
+        self.views = views
+        self.size = model_cfg.depth.input_size
+        self.mean = torch.tensor(model_cfg.depth.mean, dtype=torch.float32).reshape(3, 1, 1)
+        self.std = torch.tensor(model_cfg.depth.std, dtype=torch.float32).reshape(3, 1, 1)
+        self.with_silhouette_dt = with_silhouette_dt
+
+    def __len__(self) -> int:
+        return len(self.views)
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        item = self.views[index]
+        image, mask, depth = item["image"], item["mask"], item["depth"]
+        K, center = item["K"], item["center_uvz"]
+        if image.shape[-1] != self.size:
+            img, msk, dep, k_vec, c = resize_view(
+                image.permute(1, 2, 0).numpy(), mask[0].numpy(), depth[0].numpy(), K.numpy(), center.numpy(), self.size
+            )
+            image = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1)
+            mask = torch.from_numpy(msk)[None]
+            depth = torch.from_numpy(dep)[None]
+            K = torch.from_numpy(k_vec.astype(np.float32))
+            center = torch.from_numpy(c.astype(np.float32))
+        out = {
+            "image": (image - self.mean) / self.std,
+            "mask": mask,
+            "K": K,
+            "gt_center": center,
+            "gt_depth_rel": relative_depth(depth, mask, center[2]),
+            "gt_points": item["points"],
+            "category": item["category"],
+            "object": item["object"],
+        }
+        if self.with_silhouette_dt:
+            from pc_from_image.losses.refinement import silhouette_distance
+
+            out["silhouette_dt"] = silhouette_distance(mask)[0]
+        return out

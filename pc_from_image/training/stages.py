@@ -1,0 +1,136 @@
+"""What each training stage runs, trains and minimises (paper §4 "Training Details").
+
+    stage       network                 trains        forward                                   loss terms
+    depth       DepthIntermediationNet  depth_net     image, mask -> depth_rel, centre          depth L2 + centre
+    completion  DepthIntermediationNet  completion    GT partial cloud (GT depth, GT centre)    Chamfer, key-point Chamfer,
+                                                      -> complete cloud                         BPS delta + confidence
+    joint       DepthIntermediationNet  everything    image, mask, K -> everything              all of the above + L_d + L_p
+    pcn         ... completion_kind=pcn completion    as completion (PointNet, no grid)          Chamfer, key-point Chamfer
+    psgn        PSGN                    everything    image, mask -> points                     Chamfer
+
+The grid targets (delta, confidence) are dropped whenever the completion is the PCN one: it has
+no grid. Frozen parts get ``requires_grad = False`` so DistributedDataParallel only synchronises
+what the stage trains.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import nn
+
+from pc_from_image.config import ModelConfig, get_preset
+from pc_from_image.geometry.projection import backproject_object
+from pc_from_image.losses.joint import LossWeights
+from pc_from_image.training.config import TrainConfig, apply_overrides
+
+_GRID_TERMS = ("delta", "confidence")
+
+
+def model_kind(stage: str) -> str:
+    """"psgn" for the PSGN baseline stage, "pipeline" for the others."""
+    return "psgn" if stage == "psgn" else "pipeline"
+
+
+def model_config_for(cfg: TrainConfig) -> ModelConfig:
+    """Preset + overrides; the pcn stage switches the completion to the PCN baseline."""
+    model_cfg = apply_overrides(get_preset(cfg.preset), cfg.overrides)
+    if cfg.stage == "pcn":
+        if "completion_kind" in cfg.overrides and cfg.overrides["completion_kind"] != "pcn":
+            raise ValueError(f"stage pcn trains the PCN completion; drop completion_kind={cfg.overrides['completion_kind']!r}")
+        model_cfg.completion_kind = "pcn"
+    return model_cfg.validate()
+
+
+def trained_components(stage: str) -> tuple[str, ...]:
+    """Top-level sub-networks whose parameters the stage optimises ("" = all of them)."""
+    return {"depth": ("depth_net",), "completion": ("completion",), "pcn": ("completion",)}.get(stage, ("",))
+
+
+def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float]) -> LossWeights:
+    """The stage's default LossWeights, minus grid terms for a PCN completion, plus ``overrides``."""
+    if stage == "depth":
+        w = LossWeights.depth_stage()
+    elif stage in ("completion", "pcn"):
+        w = LossWeights.completion_stage()
+    elif stage == "joint":
+        w = LossWeights.joint()
+    elif stage == "psgn":
+        w = LossWeights(**{f.name: 0.0 for f in dataclasses.fields(LossWeights) if f.name != "confidence_sigma"})
+        w.chamfer = 1.0
+    else:
+        raise ValueError(f"unknown stage {stage!r}")
+    if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "pcn":
+        for name in _GRID_TERMS:
+            setattr(w, name, 0.0)
+    w = dataclasses.replace(w, **overrides)
+    if stage == "psgn" and any(getattr(w, n) for n in ("depth", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full")):
+        raise ValueError("stage psgn predicts points only: it supports the chamfer and projection loss weights")
+    if model_cfg.completion_kind == "pcn" and any(getattr(w, n) for n in _GRID_TERMS):
+        raise ValueError("the PCN completion has no grid: loss weights delta and confidence must be 0")
+    if stage == "depth" and any(getattr(w, n) for n in ("chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection")):
+        raise ValueError("stage depth runs the depth network only: it supports the depth and center loss weights")
+    if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "center", "partial_to_full")):
+        raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, center and partial_to_full must be 0")
+    return w
+
+
+def score_name(stage: str) -> str:
+    """The validation number that picks best.pt (lower is better)."""
+    return "total" if stage == "depth" else "chamfer"
+
+
+def set_trainable(model: nn.Module, stage: str) -> list[nn.Parameter]:
+    """requires_grad on exactly the stage's components; returns their parameters (optimizer order)."""
+    comps = trained_components(stage)
+    params = []
+    for name, p in model.named_parameters():
+        on = any(c == "" or name.startswith(c + ".") for c in comps)
+        p.requires_grad_(on)
+        if on:
+            params.append(p)
+    if not params:
+        raise ValueError(f"stage {stage} has nothing to train in {type(model).__name__}")
+    return params
+
+
+def set_mode(model: nn.Module, stage: str, training: bool) -> None:
+    """Train mode on the trained components only (frozen BatchNorm keeps its statistics)."""
+    model.eval()
+    if not training:
+        return
+    comps = trained_components(stage)
+    if "" in comps:
+        model.train()
+        return
+    for name, child in model.named_children():
+        if name in comps:
+            child.train()
+
+
+class StageForward(nn.Module):
+    """forward(batch) -> the outputs the stage's losses need; the module DDP wraps.
+
+    batch: the collated TrainingSamples dict (see training/samples.py), on the model's device.
+    """
+
+    def __init__(self, model: nn.Module, stage: str) -> None:
+        super().__init__()
+        self.model = model
+        self.stage = stage
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        m = self.model
+        if self.stage == "psgn":
+            return m(batch["image"], batch["mask"])
+        if self.stage == "depth":
+            from pc_from_image.models.depth import center_from_code
+
+            depth, code = m.depth_net(batch["image"], batch["mask"])
+            center = center_from_code(code, batch["K"].to(depth.dtype), m.config.depth.input_size)
+            return {"depth_rel": depth, "center_code": code, "center": center}
+        if self.stage in ("completion", "pcn"):
+            partial, valid = backproject_object(batch["gt_depth_rel"][:, 0], batch["mask"][:, 0], batch["K"], batch["gt_center"])
+            return m.complete(partial, valid)
+        return m(batch["image"], batch["mask"], batch["K"])

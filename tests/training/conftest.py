@@ -1,0 +1,65 @@
+"""Tiny data sets and network configs for the training tests (a few seconds of CPU in all)."""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TINY_OVERRIDES = {
+    "depth.input_size": 32,
+    "depth.width": 0.0625,
+    "depth.center_hidden": 8,
+    "completion.grid_k": 16,
+    "completion.width": 0.0625,
+    "completion.num_keypoints": 16,
+    "completion.num_points": 64,
+    "completion.folding_hidden": [16, 16],
+    "pcn.width": 0.0625,
+    "pcn.max_input_points": 64,
+    "psgn.width": 0.0625,
+    "psgn.deconv_grid": 4,
+    "psgn.num_points": 64,
+}
+"""A network of a few ten thousand parameters on 32 x 32 crops (N = 64 points)."""
+
+
+def _box_shape(category: str, index: int, seed: int):
+    import trimesh
+
+    rng = np.random.default_rng([seed, index])
+    mesh = trimesh.creation.box(extents=rng.uniform(0.4, 1.0, size=3))
+    mesh.apply_scale(0.999 / np.linalg.norm(mesh.vertices, axis=1).max())
+    return types.SimpleNamespace(mesh=mesh, part_ids=np.zeros(len(mesh.faces), int), part_names=["body"], variant={})
+
+
+def make_dataset(root: Path, objects: int = 4, views: int = 2, size: int = 32) -> Path:
+    """Boxes rendered by the data helper's synthesize(): objects-1 train objects, 1 val object."""
+    from pc_from_image.data.config import SplitConfig, SynthConfig
+    from pc_from_image.data.synth import synthesize
+
+    base = SynthConfig()
+    cfg = SynthConfig(
+        seed=0,
+        size=size,
+        objects_per_category=objects,
+        categories=("box",),
+        camera=dataclasses.replace(base.camera, views=views),
+        split=SplitConfig(train=(objects - 1) / objects, val=1 / objects, rule="sorted"),
+    )
+    synthesize(root, cfg, shape_fn=_box_shape, category_names=("box",))
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_data(tmp_path_factory) -> Path:
+    """3 train objects x 2 views + 1 val object x 2 views, 32 x 32."""
+    return make_dataset(tmp_path_factory.mktemp("data") / "boxes")
+
+
+@pytest.fixture
+def tiny_overrides() -> dict:
+    return dict(TINY_OVERRIDES)
