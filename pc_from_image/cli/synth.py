@@ -63,7 +63,7 @@ def synth(
 
         try:
             summary = synthesize(out, cfg, workers=workers, progress=_progress)
-        except (ValueError, FileNotFoundError) as exc:
+        except (ValueError, OSError) as exc:
             raise fail(str(exc)) from None
 
     table = Table(title=f"pcfi synth -> {out}", show_header=False)

@@ -278,14 +278,27 @@ def synthesize(
     else:
         # spawn, not fork: the parent may run threads (rich's live display) that fork would copy mid-lock
         ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_make_object_file, str(root), cat, i, cfg, shape_fn): (cat, i) for cat, i in todo}
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+        futures: dict = {}
+        try:
+            for cat, i in todo:
+                futures[pool.submit(_make_object_file, str(root), cat, i, cfg, shape_fn)] = (cat, i)
             for fut in cf.as_completed(futures):
                 cat, i = futures[fut]
                 try:
                     _record(fut.result())
                 except Exception as exc:  # noqa: BLE001
                     _fail(cat, i, exc)
+        except BaseException:
+            # Ctrl-C: drop the queued objects instead of rendering them all before exiting (the
+            # objects already written stay valid; a re-run resumes). Cancel each future here:
+            # shutdown(cancel_futures=True) alone is lost when the pool is garbage-collected
+            # before its manager thread sees the flag, and the interpreter then waits for all.
+            for fut in futures:
+                fut.cancel()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
     summary.seconds = time.perf_counter() - t0
     manifest = build_manifest(root, cfg, categories, names, "complete" if not summary.failed else "incomplete")
     write_manifest(root, manifest)
