@@ -62,17 +62,15 @@ def point_mesh_distance(points: np.ndarray, mesh: trimesh.Trimesh, reach: float 
     return out
 
 
-def shapes_or_toys():
-    """(name, mesh, part_ids) for every procedural category once the shape set exists, else toys."""
-    try:
-        from pc_from_image.data.shapes import CATEGORIES, generate_shape
-    except ImportError:
-        return [(f"toy{i}", *toy_mesh(i)) for i in range(3)]
+def procedural_shapes():
+    """(name, mesh, part_ids) of object 0 of every procedural category."""
+    from pc_from_image.data.shapes import CATEGORIES, generate_shape
+
     out = []
     for cat in CATEGORIES:
         s = generate_shape(cat, 0, 0)
         out.append((cat, s.mesh, s.part_ids))
-    return out
+    return out + [("toy", *toy_mesh(0))]
 
 
 # --- cameras ---------------------------------------------------------------------------------------
@@ -195,7 +193,7 @@ def test_box_front_face_depth_silhouette_and_orientation():
     assert len(rows) and (rows + 0.5 < k.cy).all()  # canonical +y (up) appears at the top
 
 
-CASES = shapes_or_toys()
+CASES = procedural_shapes()
 
 
 @pytest.mark.parametrize("name,mesh,part_ids", CASES, ids=[c[0] for c in CASES])

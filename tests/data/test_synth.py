@@ -159,7 +159,6 @@ def test_contact_sheet_layout(tmp_path):
 
 
 def test_cli_synth_with_the_procedural_shapes(tmp_path):
-    pytest.importorskip("pc_from_image.data.shapes", reason="the procedural shape set is not in this checkout yet")
     from typer.testing import CliRunner
 
     from pc_from_image.cli.app import app
