@@ -232,6 +232,8 @@ def synthesize(
     workers: processes (1 = in this process). progress(done, total, object_id) is called after
     each object. shape_fn / category_names replace the procedural shape set (tests, adapters).
     Raises ValueError if root holds a data set made with a different content config.
+    Workers are spawned (not forked), so a script calling this with workers > 1 needs the usual
+    `if __name__ == "__main__":` guard; shape_fn must then be importable (module level).
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
