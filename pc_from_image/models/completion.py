@@ -22,23 +22,9 @@ import torch
 from torch import nn
 
 from pc_from_image.config import CompletionConfig, scaled
-from pc_from_image.encoding.bps import grid_points
+from pc_from_image.encoding.bps import grid_points, grid_to_volume, volume_to_grid
 from pc_from_image.models.blocks import conv_block
 from pc_from_image.models.folding import FoldingDecoder
-
-
-def to_volume(field: torch.Tensor, k: int) -> torch.Tensor:
-    """(B, k^3, C) per-grid-point values (index (ix*k+iy)*k+iz) -> (B, C, k, k, k) for conv3d."""
-    if field.dim() != 3 or field.shape[1] != k**3:
-        raise ValueError(f"field must be (B, k^3={k**3}, C), got {tuple(field.shape)}")
-    b, _, c = field.shape
-    return field.reshape(b, k, k, k, c).permute(0, 4, 1, 2, 3)
-
-
-def from_volume(volume: torch.Tensor) -> torch.Tensor:
-    """Inverse of ``to_volume``: (B, C, k, k, k) -> (B, k^3, C)."""
-    b, c = volume.shape[:2]
-    return volume.permute(0, 2, 3, 4, 1).reshape(b, -1, c)
 
 
 def select_keypoints(coarse: torch.Tensor, confidence: torch.Tensor, m: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -103,7 +89,7 @@ class GridCompletion(nn.Module):
         if encoding.dim() != 3 or encoding.shape[1:] != (k**3, 3):
             raise ValueError(f"encoding must be (B, {k**3}, 3), got {tuple(encoding.shape)}")
         b = encoding.shape[0]
-        x = to_volume(encoding, k)
+        x = grid_to_volume(encoding, k)
         skips = []
         for conv in self.encoder:
             x = conv(x)
@@ -116,8 +102,8 @@ class GridCompletion(nn.Module):
             x = deconv(x)
             if self.cfg.skip:
                 x = torch.cat([x, skip], dim=1)
-        delta = from_volume(self.delta_head(x))
-        confidence = from_volume(self.confidence_head(x))[..., 0]
+        delta = volume_to_grid(self.delta_head(x))
+        confidence = volume_to_grid(self.confidence_head(x))[..., 0]
         coarse = grid_points(k, encoding.device, encoding.dtype)[None] + delta
         keypoints, index = select_keypoints(coarse, confidence, self.cfg.num_keypoints)
         points = self.folding(keypoints, feature)

@@ -76,8 +76,9 @@ class DepthNet(nn.Module):
         self.center_head = nn.Sequential(
             nn.Linear(c5, cfg.center_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.center_hidden, 3)
         )
-        # Start at the rule's prior: centre at the crop centre, z_c = 2 fx / S.
-        nn.init.zeros_(self.center_head[-1].weight)
+        # Start near the rule's prior (crop centre, z_c = 2 fx / S); weights small but not zero so
+        # that the hidden layer receives gradient from the first step.
+        nn.init.normal_(self.center_head[-1].weight, std=1e-3)
         nn.init.zeros_(self.center_head[-1].bias)
         if cfg.pretrained:
             state = torch.load(cfg.pretrained, map_location="cpu", weights_only=True)

@@ -5,19 +5,8 @@ import torch
 from torch import nn
 
 from pc_from_image.encoding.bps import grid_points
-from pc_from_image.models.completion import GridCompletion, from_volume, select_keypoints, to_volume
+from pc_from_image.models.completion import GridCompletion, select_keypoints
 from pc_from_image.models.folding import FoldingDecoder, _Fold, patch_grid
-
-
-def test_volume_layout_matches_grid_index():
-    k = 4
-    g = grid_points(k, None, torch.float32)[None]  # (1, k^3, 3), index (ix*k+iy)*k+iz
-    vol = to_volume(g, k)
-    assert vol.shape == (1, 3, k, k, k)
-    # channel 0 (x) varies along the first spatial axis only, channel 2 (z) along the last.
-    assert torch.equal(vol[0, 0, :, 1, 2], g[0, torch.arange(k) * k * k + 1 * k + 2, 0])
-    assert bool((vol[0, 0].diff(dim=1) == 0).all()) and bool((vol[0, 2].diff(dim=0) == 0).all())
-    assert torch.equal(from_volume(vol), g)
 
 
 def test_select_keypoints_matches_brute_force_with_ties():

@@ -55,7 +55,7 @@ def test_center_code_rule():
 def test_centre_head_starts_at_prior(tiny):
     net = DepthNet(tiny.depth)
     _, code = net(torch.randn(3, 3, 32, 32), torch.ones(3, 1, 32, 32))
-    assert bool((code == 0).all())
+    assert 0 < code.abs().max().item() < 0.05
 
 
 def _torchvision_layout(bn: bool) -> nn.Sequential:

@@ -1,0 +1,114 @@
+"""The weighted sum of all training losses; the stage is chosen by which weights are non-zero.
+
+``batch`` keys (tensors, object frame, crop intrinsics):
+    mask (B, 1, S, S)        silhouette (input mask)             L_p
+    K (B, 4)                 crop intrinsics                     centre, L_p
+    gt_depth_rel (B, 1, S, S) relative depth, object units       depth
+    gt_center (B, 3)         (u_c, v_c, z_c)                     centre; L_p when outputs have no centre
+    gt_points (B, M, 3)      complete ground-truth cloud         chamfer, keypoint_chamfer, grid targets
+    silhouette_dt (B, S, S)  optional precomputed silhouette_distance(mask)
+Only the keys of losses with non-zero weight are needed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+
+from pc_from_image.losses.chamfer import chamfer_loss
+from pc_from_image.losses.depth import center_loss, depth_loss
+from pc_from_image.losses.grid_targets import confidence_loss, delta_loss, grid_targets
+from pc_from_image.losses.refinement import partial_to_full_loss, projection_loss
+
+
+@dataclass
+class LossWeights:
+    """Weight of every loss term; 0 switches a term off (and skips computing it)."""
+
+    depth: float = 1.0  # masked L2 on relative depth (stage 1, joint)
+    center: float = 1.0  # centre placement (stage 1, joint)
+    chamfer: float = 1.0  # Chamfer of the final N points to the GT cloud
+    keypoint_chamfer: float = 1.0  # Chamfer of the m key points to the GT cloud (PCN-style coarse loss)
+    delta: float = 1.0  # grid delta head vs the GT cloud's BPS encoding
+    confidence: float = 1.0  # grid confidence head, BCE against the Gaussian distance target
+    partial_to_full: float = 1.0  # L_d, eq. 2 (joint stage)
+    projection: float = 1.0  # L_p, eq. 3 (joint stage)
+    confidence_sigma: float | None = None  # width of the confidence target, object units; None = 2 / k
+
+    @classmethod
+    def depth_stage(cls) -> "LossWeights":
+        """Stage 1a: the depth network alone (paper: L2 on depth)."""
+        return cls(chamfer=0, keypoint_chamfer=0, delta=0, confidence=0, partial_to_full=0, projection=0)
+
+    @classmethod
+    def completion_stage(cls) -> "LossWeights":
+        """Stage 1b: completion on ground-truth partial clouds (paper: Chamfer to the GT cloud)."""
+        return cls(depth=0, center=0, partial_to_full=0, projection=0)
+
+    @classmethod
+    def joint(cls) -> "LossWeights":
+        """Stage 2: end to end, everything including the refinement terms L_d and L_p."""
+        return cls()
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _need(d: dict, key: str, term: str, where: str) -> torch.Tensor:
+    if key not in d:
+        raise ValueError(f"loss term {term!r} has a non-zero weight but {where} has no {key!r}")
+    return d[key]
+
+
+def joint_loss(
+    outputs: dict[str, torch.Tensor], batch: dict[str, torch.Tensor], weights: LossWeights
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """(total scalar, {term: detached unweighted value}) for the terms with non-zero weight."""
+    parts: dict[str, torch.Tensor] = {}
+    w = weights
+    if w.depth:
+        parts["depth"] = depth_loss(
+            _need(outputs, "depth_rel", "depth", "outputs"),
+            _need(batch, "gt_depth_rel", "depth", "batch"),
+            _need(batch, "mask", "depth", "batch"),
+        )
+    if w.center:
+        parts["center"] = center_loss(
+            _need(outputs, "center", "center", "outputs"),
+            _need(batch, "gt_center", "center", "batch"),
+            _need(batch, "K", "center", "batch"),
+        )
+    if w.chamfer:
+        parts["chamfer"] = chamfer_loss(_need(outputs, "points", "chamfer", "outputs"), _need(batch, "gt_points", "chamfer", "batch"))
+    if w.keypoint_chamfer:
+        parts["keypoint_chamfer"] = chamfer_loss(
+            _need(outputs, "keypoints", "keypoint_chamfer", "outputs"), _need(batch, "gt_points", "keypoint_chamfer", "batch")
+        )
+    if w.delta or w.confidence:
+        gt = _need(batch, "gt_points", "delta/confidence", "batch")
+        k = round(_need(outputs, "coarse", "delta/confidence", "outputs").shape[1] ** (1 / 3))
+        delta_t, conf_t = grid_targets(gt, k, w.confidence_sigma)
+        if w.delta:
+            parts["delta"] = delta_loss(_need(outputs, "delta", "delta", "outputs"), delta_t)
+        if w.confidence:
+            parts["confidence"] = confidence_loss(_need(outputs, "confidence", "confidence", "outputs"), conf_t)
+    if w.partial_to_full:
+        parts["partial_to_full"] = partial_to_full_loss(
+            _need(outputs, "partial", "partial_to_full", "outputs"),
+            _need(outputs, "partial_valid", "partial_to_full", "outputs"),
+            _need(outputs, "points", "partial_to_full", "outputs"),
+        )
+    if w.projection:
+        center = outputs["center"] if "center" in outputs else _need(batch, "gt_center", "projection", "batch")
+        parts["projection"] = projection_loss(
+            _need(outputs, "points", "projection", "outputs"),
+            center,
+            _need(batch, "K", "projection", "batch"),
+            _need(batch, "mask", "projection", "batch"),
+            batch.get("silhouette_dt"),
+        )
+    if not parts:
+        raise ValueError("all loss weights are zero")
+    total = sum(getattr(w, name) * value for name, value in parts.items())
+    return total, {name: value.detach() for name, value in parts.items()}

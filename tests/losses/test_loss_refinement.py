@@ -1,0 +1,154 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from pc_from_image.losses.refinement import (
+    nearest_index,
+    outside_image_distance,
+    partial_to_full_loss,
+    projection_loss,
+    sample_bilinear,
+    silhouette_distance,
+    silhouette_penalty,
+)
+
+
+def test_partial_to_full_matches_loop():
+    torch.manual_seed(0)
+    partial = torch.randn(3, 20, 3, dtype=torch.float64)
+    full = torch.randn(3, 7, 3, dtype=torch.float64)
+    valid = torch.rand(3, 20) > 0.5
+    valid[2] = False  # a cloud without valid points is skipped
+    per_cloud = []
+    for b in range(2):
+        ds = [min(float(((partial[b, i] - full[b, j]) ** 2).sum()) for j in range(7)) for i in range(20) if valid[b, i]]
+        per_cloud.append(sum(ds) / len(ds))
+    assert math.isclose(partial_to_full_loss(partial, valid, full).item(), sum(per_cloud) / 2, rel_tol=1e-12)
+
+
+def test_partial_to_full_gradient_matches_min_formulation():
+    torch.manual_seed(1)
+    partial = torch.randn(2, 30, 3, dtype=torch.float64, requires_grad=True)
+    full = torch.randn(2, 9, 3, dtype=torch.float64, requires_grad=True)
+    valid = torch.ones(2, 30, dtype=torch.bool)
+    partial_to_full_loss(partial, valid, full).backward()
+    g_p, g_f = partial.grad.clone(), full.grad.clone()
+    partial.grad = full.grad = None
+    ref = ((partial[:, :, None] - full[:, None]) ** 2).sum(-1).min(dim=2).values.mean(dim=1).mean()
+    ref.backward()
+    assert torch.allclose(g_p, partial.grad) and torch.allclose(g_f, full.grad)
+
+
+def test_nearest_index_chunks():
+    torch.manual_seed(2)
+    a, b = torch.randn(50, 3), torch.randn(11, 3)
+    want = torch.tensor([int(np.argmin([float(((a[i] - b[j]) ** 2).sum()) for j in range(11)])) for i in range(50)])
+    assert torch.equal(nearest_index(a, b, chunk=7), want)
+
+
+def test_silhouette_distance_brute_force():
+    mask = torch.zeros(2, 6, 7, dtype=torch.bool)
+    mask[0, 1:3, 2:4] = True
+    mask[0, 5, 6] = True
+    got = silhouette_distance(mask)
+    ys, xs = torch.nonzero(mask[0], as_tuple=True)
+    for v in range(6):
+        for u in range(7):
+            want = min(math.hypot(u - x, v - y) for x, y in zip(xs.tolist(), ys.tolist()))
+            assert math.isclose(got[0, v, u].item(), want, rel_tol=1e-6, abs_tol=1e-6)
+    assert bool((got[1] == 0).all())  # empty silhouette: no constraint
+
+
+def _bilinear_loop(field, x, y):
+    """Reference: value at continuous (x, y), pixel (u, v) holding field[v, u] at (u + 0.5, v + 0.5)."""
+    h, w = field.shape
+    px = min(max(x - 0.5, 0.0), w - 1.0)
+    py = min(max(y - 0.5, 0.0), h - 1.0)
+    x0, y0 = min(int(math.floor(px)), w - 2), min(int(math.floor(py)), h - 2)
+    ax, ay = px - x0, py - y0
+    return (
+        field[y0, x0] * (1 - ax) * (1 - ay)
+        + field[y0, x0 + 1] * ax * (1 - ay)
+        + field[y0 + 1, x0] * (1 - ax) * ay
+        + field[y0 + 1, x0 + 1] * ax * ay
+    )
+
+
+def test_sample_bilinear_matches_loop():
+    torch.manual_seed(3)
+    field = torch.rand(2, 5, 8, dtype=torch.float64)
+    uv = torch.rand(2, 40, 2, dtype=torch.float64) * torch.tensor([10.0, 7.0], dtype=torch.float64) - 1.0
+    got = sample_bilinear(field, uv)
+    for b in range(2):
+        for n in range(40):
+            want = _bilinear_loop(field[b], uv[b, n, 0].item(), uv[b, n, 1].item())
+            assert math.isclose(got[b, n].item(), float(want), rel_tol=1e-9, abs_tol=1e-12)
+    # at a pixel centre it is the pixel value
+    centre = torch.tensor([[[3.5, 2.5]]], dtype=torch.float64)
+    assert math.isclose(sample_bilinear(field[:1], centre).item(), field[0, 2, 3].item(), rel_tol=1e-12)
+
+
+def test_outside_image_distance():
+    uv = torch.tensor([[[5.0, 5.0], [-3.0, 2.0], [13.0, -4.0], [4.0, 11.0]]])
+    assert torch.allclose(outside_image_distance(uv, 10, 10), torch.tensor([[0.0, 3.0, 5.0, 1.0]]))
+
+
+def test_gradcheck_silhouette_penalty():
+    torch.manual_seed(4)
+    mask = torch.zeros(1, 9, 9, dtype=torch.bool)
+    mask[0, 3:6, 2:5] = True
+    dist = silhouette_distance(mask).double()
+    # Points away from pixel-centre lines (where bilinear has kinks), some outside the image.
+    uv = torch.tensor([[[1.23, 7.31], [8.17, 4.62], [-2.27, 3.13], [11.41, 12.36], [4.33, 4.21]]], dtype=torch.float64)
+    uv.requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda q: silhouette_penalty(q, dist), (uv,), eps=1e-6, atol=1e-7)
+    assert torch.autograd.gradcheck(lambda q: sample_bilinear(dist, q), (uv,), eps=1e-6, atol=1e-7)
+
+
+def test_projection_loss_matches_loop():
+    torch.manual_seed(5)
+    s = 16
+    mask = torch.zeros(2, 1, s, s)
+    mask[0, 0, 4:12, 5:11] = 1
+    mask[1, 0, 2:9, 3:14] = 1
+    K = torch.tensor([[20.0, 22.0, 8.0, 8.5], [18.0, 18.0, 7.5, 8.0]], dtype=torch.float64)
+    center = torch.tensor([[8.2, 7.9, 3.0], [7.0, 8.4, 2.5]], dtype=torch.float64)
+    points = torch.randn(2, 30, 3, dtype=torch.float64) * 0.8
+    points[1, 0] = torch.tensor([0.0, 0.0, -5.0], dtype=torch.float64)  # behind the camera: left out
+    got = projection_loss(points, center, K, mask)
+    dist = silhouette_distance(mask[:, 0]).double()
+    total, n_out, n_off_image = 0.0, 0, 0
+    for b in range(2):
+        fx, fy, cx, cy = K[b].tolist()
+        u_c, v_c, z_c = center[b].tolist()
+        c = [(u_c - cx) / fx * z_c, (v_c - cy) / fy * z_c, z_c]
+        for n in range(30):
+            x, y, z = (points[b, n, i].item() + c[i] for i in range(3))
+            if z <= 1e-3:
+                continue
+            u, v = fx * x / z + cx, fy * y / z + cy
+            out = math.hypot(max(-u, 0, u - s), max(-v, 0, v - s))
+            d = float(_bilinear_loop(dist[b], u, v)) + out
+            total += (2.0 / s * d) ** 2
+            n_out += d > 0
+            n_off_image += out > 0
+    assert n_out >= 10 and n_off_image >= 2  # the case exercises both the field and the border term
+    assert math.isclose(got.item(), total / 60, rel_tol=1e-9)
+
+
+def test_projection_loss_zero_inside_and_pulls_outside_points_in():
+    s = 16
+    mask = torch.zeros(1, 1, s, s)
+    mask[0, 0, 4:12, 4:12] = 1
+    K = torch.tensor([[16.0, 16.0, 8.0, 8.0]])
+    center = torch.tensor([[8.0, 8.0, 2.0]])
+    inside = torch.tensor([[[0.1, -0.2, 0.0], [0.0, 0.0, 0.5]]])
+    assert projection_loss(inside, center, K, mask).item() == 0.0
+    outside = torch.tensor([[[1.2, 0.0, 0.0]]], requires_grad=True)  # projects to u = 17.6, beyond the border
+    loss = projection_loss(outside, center, K, mask)
+    loss.backward()
+    assert loss.item() > 0 and outside.grad[0, 0, 0].item() > 0  # descent moves x towards the silhouette
+    with pytest.raises(ValueError, match="dist must have the mask's shape"):
+        projection_loss(inside, center, K, mask, dist=torch.zeros(1, 8, 8))
