@@ -12,6 +12,7 @@ canonical frame. Azimuth 0 looks at the front (+z) of the object; elevation > 0 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -151,3 +152,33 @@ def sample_views(cfg: CameraConfig, size: int, rng: np.random.Generator) -> list
     radii = cfg.look_at_jitter * rng.uniform(0.0, 1.0, n) ** (1.0 / 3.0)
     targets = dirs * radii[:, None]
     return [make_view(size, az[i] % 360.0, el[i], dist[i], fov[i], targets[i]) for i in range(n)]
+
+
+def crop_to_object(
+    camera: ViewCamera, vertices: np.ndarray, size: int, margin: float, oversample: int = 4
+) -> ViewCamera:
+    """The view re-framed as the square crop around the object's silhouette, at size x size.
+
+    vertices: (V, 3) canonical mesh vertices. The silhouette's bounding box is the box of the
+    projected vertices (self-occlusion never shrinks a silhouette), taken in a virtual frame
+    `oversample` times finer than `size` so the integer crop box is not coarser than a final
+    pixel. The crop follows geometry.crop.square_crop_box, the rule preprocessing applies to
+    photos, so synthetic and real inputs are framed alike.
+    """
+    from pc_from_image.geometry.crop import square_crop_box
+
+    virtual = camera.intrinsics.resize(size * oversample, size * oversample)
+    x_cam = np.asarray(vertices, dtype=np.float64) @ camera.R.T + camera.c
+    if np.any(x_cam[:, 2] <= 0):
+        raise ValueError("crop_to_object: part of the mesh is behind the camera")
+    u = virtual.fx * x_cam[:, 0] / x_cam[:, 2] + virtual.cx
+    v = virtual.fy * x_cam[:, 1] / x_cam[:, 2] + virtual.cy
+    bbox = (
+        max(int(math.floor(u.min())), 0),
+        max(int(math.floor(v.min())), 0),
+        min(int(math.ceil(u.max())), virtual.width),
+        min(int(math.ceil(v.max())), virtual.height),
+    )
+    x0, y0, side = square_crop_box(bbox, virtual.width, virtual.height, margin)
+    intr = virtual.crop(x0, y0, side, side).resize(size, size)
+    return dataclasses.replace(camera, intrinsics=intr)

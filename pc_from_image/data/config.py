@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from pc_from_image.data.cameras import CameraConfig
 from pc_from_image.data.render import RenderConfig
+from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN
 
 SPLITS = ("train", "val", "test")
 
@@ -48,6 +49,7 @@ class SynthConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)  # view sampling
     render: RenderConfig = field(default_factory=RenderConfig)  # shading and backgrounds
     split: SplitConfig = field(default_factory=SplitConfig)  # object-level split rule
+    crop_margin: float | None = DEFAULT_CROP_MARGIN  # render each view as the square crop around the silhouette with this margin (as preprocessing crops photos); None = the full frame
     compress_level: int = 1  # zlib level of the object files (1 = fast; 6 saves ~5 % more)
 
     def __post_init__(self) -> None:
@@ -57,6 +59,8 @@ class SynthConfig:
             raise ValueError(f"objects_per_category must be >= 0, got {self.objects_per_category}")
         if self.gt_points < 16384:
             raise ValueError(f"gt_points must be >= 16384 (the GT resolution the metrics assume), got {self.gt_points}")
+        if self.crop_margin is not None and not self.crop_margin >= 0:
+            raise ValueError(f"crop_margin must be >= 0 or None, got {self.crop_margin}")
         if not 0 <= self.compress_level <= 9:
             raise ValueError(f"compress_level must be in 0..9, got {self.compress_level}")
         if len(set(self.categories)) != len(self.categories):

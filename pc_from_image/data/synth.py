@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 
 from pc_from_image import __version__
-from pc_from_image.data.cameras import sample_views
+from pc_from_image.data.cameras import crop_to_object, sample_views
 from pc_from_image.data.config import SPLITS, SynthConfig
 from pc_from_image.data.format import (
     FORMAT_NAME,
@@ -77,6 +77,9 @@ def render_object(category: str, index: int, cfg: SynthConfig, shape_fn: ShapeFn
     n_parts = max(len(part_names), int(part_ids.max()) + 1 if len(part_ids) else 1)
     cam_ss, app_ss, view_ss, gt_ss = object_seed_sequence(cfg.seed, category, index).spawn(4)
     cameras = sample_views(cfg.camera, cfg.size, np.random.default_rng(cam_ss))
+    if cfg.crop_margin is not None:
+        vertices = np.asarray(mesh.vertices)
+        cameras = [crop_to_object(cam, vertices, cfg.size, cfg.crop_margin) for cam in cameras]
     appearance = sample_appearance(n_parts, cfg.render, np.random.default_rng(app_ss))
     view_rng = np.random.default_rng(view_ss)
     renderer = MeshRenderer(mesh, part_ids)

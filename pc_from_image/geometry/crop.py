@@ -19,6 +19,10 @@ from pc_from_image.geometry.camera import Intrinsics
 
 INTERPOLATIONS = ("nearest", "linear", "cubic", "area")
 
+# One margin for both sides of the pipeline: synthetic views are rendered as exactly the crop
+# that preprocessing takes of a photo, so the network sees the same framing in training and use.
+DEFAULT_CROP_MARGIN = 0.1
+
 
 def mask_bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
     """Tight box (x0, y0, x1, y1), ends exclusive, of the nonzero pixels of mask (H, W)."""
