@@ -299,6 +299,26 @@ def _front_pairs(category: str, v: dict) -> list[tuple[str, str]]:
     return pairs.get(category, [])
 
 
+def _part_vertices(s: Shape, part: str) -> np.ndarray:
+    faces = s.mesh.faces[s.part_ids == s.part_names.index(part)]
+    return s.mesh.vertices[np.unique(faces)]
+
+
+def _front_feature(category: str, s: Shape) -> bool | None:
+    """Shape-specific front (+z) evidence where no pair of parts shows it; None when not applicable."""
+    if category == "car":
+        # The hood (front of the lower body) sits lower than the rear deck.
+        v = _part_vertices(s, "body")
+        z0, z1 = v[:, 2].min(), v[:, 2].max()
+        return v[v[:, 2] > z1 - 0.05, 1].max() < v[v[:, 2] < z0 + 0.05, 1].max()
+    if category == "watercraft" and s.variant["type"] != "canoe":
+        # Pointed bow, flat transom stern.
+        v = _part_vertices(s, "hull")
+        z0, z1 = v[:, 2].min(), v[:, 2].max()
+        return np.abs(v[v[:, 2] > z1 - 0.05, 0]).max() < np.abs(v[v[:, 2] < z0 + 0.05, 0]).max()
+    return None
+
+
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_canonical_orientation(category):
     checked = 0
@@ -310,6 +330,10 @@ def test_canonical_orientation(category):
             checked += 1
         for back, front in _front_pairs(category, s.variant):
             assert _mean(s, back, 2) < _mean(s, front, 2), (category, i, back, front)
+            checked += 1
+        feature = _front_feature(category, s)
+        if feature is not None:
+            assert feature, (category, i, "front feature")
             checked += 1
     assert checked >= N_INDICES
 
