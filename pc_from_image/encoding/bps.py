@@ -67,8 +67,21 @@ def _grid_np(k: int) -> np.ndarray:
     return grid
 
 
+@lru_cache(maxsize=16)
+def _grid_np_as(k: int, dtype: np.dtype) -> np.ndarray:
+    grid = _grid_np(k).astype(dtype)
+    grid.setflags(write=False)
+    return grid
+
+
+_NP_DTYPES = {torch.float32: np.float32, torch.float64: np.float64}
+
+
 def grid_points(k: int, device: torch.device | str | None = None, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-    """k -> (k^3, 3) grid basis points, row (ix * k + iy) * k + iz = (c_ix, c_iy, c_iz)."""
+    """k -> (k^3, 3) grid basis points, row (ix * k + iy) * k + iz = (c_ix, c_iy, c_iz). A fresh tensor."""
+    np_dtype = _NP_DTYPES.get(dtype)
+    if np_dtype is not None:  # numpy copy + from_numpy: no multi-threaded torch conversion (see _GatherMinusGrid)
+        return torch.from_numpy(_grid_np_as(k, np_dtype).copy()).to(device)
     return torch.tensor(_grid_np(k), device=device, dtype=dtype)
 
 
@@ -132,6 +145,30 @@ def bps_nearest_indices(
     return torch.from_numpy(out).to(points.device)
 
 
+class _GatherMinusGrid(torch.autograd.Function):
+    """CPU forward in numpy: points[b, idx] - grid. Tiny torch ops on CPU pay an OpenMP wake-up of
+    several ms each when the cores are shared (measured 7 ms per op at load 4 on 2 cores, against
+    0.1 ms single-threaded), so the forward stays in numpy; backward is one scatter-add."""
+
+    @staticmethod
+    def forward(ctx, points: torch.Tensor, idx: torch.Tensor, k: int) -> torch.Tensor:
+        pts = points.detach().numpy()
+        ind = idx.numpy()
+        grid = _grid_np_as(k, pts.dtype)
+        delta = np.take_along_axis(pts, ind[..., None], axis=1)
+        delta -= grid
+        ctx.save_for_backward(idx)
+        ctx.n_points = points.shape[1]
+        return torch.from_numpy(delta)
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        (idx,) = ctx.saved_tensors
+        out = torch.zeros(grad.shape[0], ctx.n_points, 3, dtype=grad.dtype, device=grad.device)
+        out.scatter_add_(1, idx.unsqueeze(-1).expand(-1, -1, 3), grad)
+        return out, None, None
+
+
 def bps_encode(
     points: torch.Tensor,
     k: int = 32,
@@ -147,6 +184,9 @@ def bps_encode(
     nearest-point indices. grid_points(k) + delta recovers the chosen input points up to float rounding.
     """
     idx = bps_nearest_indices(points, k, valid, workers=workers)
-    nearest = torch.gather(points, 1, idx.unsqueeze(-1).expand(-1, -1, 3))
-    delta = nearest - grid_points(k, points.device, points.dtype)
+    if points.device.type == "cpu" and points.dtype in (torch.float32, torch.float64):
+        delta = _GatherMinusGrid.apply(points, idx, k)
+    else:
+        nearest = torch.gather(points, 1, idx.unsqueeze(-1).expand(-1, -1, 3))
+        delta = nearest - grid_points(k, points.device, points.dtype)
     return (delta, idx) if return_indices else delta

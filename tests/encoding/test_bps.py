@@ -138,3 +138,21 @@ def test_gradient_reaches_exactly_the_chosen_points():
     delta.sum().backward()
     counts = torch.bincount(idx[0], minlength=40).float()
     torch.testing.assert_close(pts.grad[0], counts[:, None].expand(40, 3))
+
+
+def test_grid_points_dtypes_and_fresh_tensors():
+    g32, g64, g16 = grid_points(4), grid_points(4, "cpu", torch.float64), grid_points(4, dtype=torch.float16)
+    assert (g32.dtype, g64.dtype, g16.dtype) == (torch.float32, torch.float64, torch.float16)
+    torch.testing.assert_close(g32.double(), g64, rtol=0, atol=1e-7)
+    torch.testing.assert_close(g16.double(), g64, rtol=0, atol=1e-3)
+    g32 += 1  # callers may modify what they get without corrupting the cache
+    torch.testing.assert_close(grid_points(4).double(), g64, rtol=0, atol=1e-7)
+
+
+def test_half_precision_takes_the_torch_gather_path_with_the_same_result():
+    pts = torch.rand(2, 30, 3) * 2 - 1
+    d32, i32 = bps_encode(pts, 4, return_indices=True)
+    d16, i16 = bps_encode(pts.half(), 4, return_indices=True)
+    assert d16.dtype == torch.float16
+    torch.testing.assert_close(d16.float(), d32, rtol=0, atol=2e-3)
+    assert (i16 == i32).float().mean() > 0.9  # half rounding may flip near-ties only
