@@ -201,6 +201,7 @@ class _Run:
         self.kind = model_kind(cfg.stage)
         self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights)
         self.resumed = self._resume_checkpoint()
+        init = self._check_init_from(Path(cfg.init_from)) if cfg.init_from and self.resumed is None else None
         seed_everything(cfg.seed)
         self.model = build_model(self.kind, self.model_cfg)
         self.init_report: dict[str, Any] = {}
@@ -212,8 +213,10 @@ class _Run:
                 )
             check_model_config(self.resumed, self.model_cfg, path, "this run")
             load_state(self.model, self.resumed["model"], path)
-        elif cfg.init_from:
-            self._init_from(Path(cfg.init_from))
+        elif init is not None:
+            path, ckpt, ok, bad = init
+            load_components(self.model, ckpt, ok, path)
+            self.init_report = {"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": ok, "fresh": sorted(bad)}
         self.model.to(self.device)
         self.params = set_trainable(self.model, cfg.stage)
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr)
@@ -239,7 +242,7 @@ class _Run:
             # a zero loss weight leaves a head unused.
             self.ddp = DistributedDataParallel(self.forward, device_ids=ids, static_graph=True)
 
-    def _init_from(self, path: Path) -> None:
+    def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
         ckpt = load_checkpoint(path, map_location="cpu")
         ok, bad = matching_components(ckpt, self.kind, self.model_cfg)
         if not ok:
@@ -250,8 +253,7 @@ class _Run:
                 f"this run (checkpoint vs wanted: {shown})",
                 "use the same --preset/--set options as the earlier stage",
             )
-        load_components(self.model, ckpt, ok, path)
-        self.init_report = {"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": ok, "fresh": sorted(bad)}
+        return path, ckpt, ok, bad
 
     def _data(self) -> None:
         from pc_from_image.data.dataset import SynthDataset

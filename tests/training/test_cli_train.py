@@ -1,0 +1,101 @@
+"""`pcfi train` end to end through the Typer app: every stage, the stage chain, one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from pc_from_image.cli.app import app
+
+
+def _sets(overrides: dict) -> list[str]:
+    return [a for k, v in overrides.items() for a in ("--set", f"{k}={json.dumps(v)}")]
+
+
+def _train(args: list[str]):
+    return CliRunner().invoke(app, ["train", *args], catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def chain(tiny_data, tmp_path_factory):
+    """depth -> completion -> joint, each initialised from the previous stage's last.pt."""
+    from conftest import TINY_OVERRIDES
+
+    root = tmp_path_factory.mktemp("cli")
+    base = ["--data", str(tiny_data), "--steps", "2", "--batch-size", "2", "--eval-every", "1", "--log-every", "1",
+            "--no-progress", *_sets(TINY_OVERRIDES)]
+    results = {}
+    previous = None
+    for stage in ("depth", "completion", "joint"):
+        extra = ["--init-from", str(root / previous / "last.pt")] if previous else []
+        results[stage] = _train(["--stage", stage, "--out", str(root / stage), *base, *extra])
+        previous = stage
+    for stage in ("psgn", "pcn"):
+        extra = ["--init-from", str(root / "depth" / "last.pt")] if stage == "pcn" else []
+        results[stage] = _train(["--stage", stage, "--out", str(root / stage), *base, *extra])
+    return root, results
+
+
+@pytest.mark.parametrize("stage", ["depth", "completion", "joint", "psgn", "pcn"])
+def test_each_stage_writes_checkpoint_and_log(chain, stage):
+    root, results = chain
+    res = results[stage]
+    assert res.exit_code == 0, res.output
+    run = root / stage
+    ckpt = torch.load(run / "last.pt", weights_only=True)
+    assert ckpt["stage"] == stage and ckpt["step"] == 2
+    assert (run / "best.pt").is_file() and json.loads((run / "config.json").read_text())["train"]["stage"] == stage
+    log = [json.loads(line) for line in (run / "log.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log if r["event"] == "train"] == [1, 2]
+    vals = [r for r in log if r["event"] == "val"]
+    assert [r["step"] for r in vals] == [1, 2] and all(r["items"] == 2 for r in vals)
+    terms = set(vals[0]["metrics"]) - {"total"}
+    expect = {
+        "depth": {"depth", "center"},
+        "completion": {"chamfer", "keypoint_chamfer", "delta", "confidence"},
+        "joint": {"depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection"},
+        "psgn": {"chamfer"},
+        "pcn": {"chamfer", "keypoint_chamfer"},
+    }[stage]
+    assert terms == expect
+    assert all(all(v == v and abs(v) < float("inf") for v in r["metrics"].values()) for r in vals)
+    assert f"{stage}: step 2 ->" in res.output
+
+
+def test_stages_chain_through_init_from(chain):
+    root, _ = chain
+    depth = torch.load(root / "depth" / "last.pt", weights_only=True)["model"]
+    completion = torch.load(root / "completion" / "last.pt", weights_only=True)["model"]
+    pcn = torch.load(root / "pcn" / "last.pt", weights_only=True)
+    # The completion stage started from the depth stage and trains only the completion network.
+    for k, v in depth.items():
+        if k.startswith("depth_net.") and v.is_floating_point():
+            assert torch.equal(completion[k], v), k
+    assert any(not torch.equal(completion[k], v) for k, v in depth.items() if k.startswith("completion."))
+    # The joint stage started from the completion stage and moved every part.
+    log = [json.loads(line) for line in (root / "joint" / "log.jsonl").read_text().splitlines()]
+    assert log[0]["init_from"]["loaded"] == ["depth_net", "completion"] and log[0]["init_from"]["stage"] == "completion"
+    # pcn from a grid depth checkpoint: the depth network is taken over, the PCN completion is fresh.
+    plog = [json.loads(line) for line in (root / "pcn" / "log.jsonl").read_text().splitlines()]
+    assert plog[0]["init_from"]["loaded"] == ["depth_net"] and plog[0]["init_from"]["fresh"] == ["completion"]
+    assert pcn["config"]["model"]["completion_kind"] == "pcn"
+    assert all(torch.equal(pcn["model"][k], v) for k, v in depth.items() if k.startswith("depth_net."))
+
+
+def test_cli_errors_are_one_line(tiny_data, tmp_path):
+    runner = CliRunner()
+    cases = [
+        (["--stage", "fit"], "stage must be one of"),
+        (["--set", "depth.widht=1"], "depth has no field 'widht'"),
+        (["--weight", "chamfer"], "--weight: expected KEY=VALUE"),
+        (["--resume"], "--resume was given but the run folder has no last.pt"),
+        (["--init-from", str(tmp_path / "missing.pt")], "missing.pt: no such checkpoint file"),
+    ]
+    for extra, message in cases:
+        res = runner.invoke(app, ["train", "--data", str(tiny_data), "--out", str(tmp_path / "r"), "--no-progress", *extra])
+        assert res.exit_code == 2, (extra, res.output)
+        lines = [line for line in res.output.splitlines() if line.strip()]
+        assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], (extra, res.output)
