@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from .assembly import Assembly
 from .params import Params
 from .primitives import box, cylinder_between, extrude_profile, frustum_between, rounded_rectangle, sphere
