@@ -11,6 +11,7 @@ import typer
 
 from pc_from_image import __version__
 from pc_from_image.cli import compare as compare_cmd
+from pc_from_image.cli import render as render_cmd
 from pc_from_image.cli import synth as synth_cmd
 from pc_from_image.cli import train as train_cmd
 
@@ -40,6 +41,7 @@ def _root(
 
 app.command("compare")(compare_cmd.compare)
 app.command("synth")(synth_cmd.synth)
+app.command("render")(render_cmd.render)
 app.command("train")(train_cmd.train)
 
 
