@@ -39,7 +39,7 @@ from pc_from_image.data.adapters.shapenet import (
     r2n2_train_count,
     scan_shapenet,
 )
-from pc_from_image.data.adapters.shapenet_render import render_shapenet
+from pc_from_image.data.adapters.shapenet_render import ShapeNetConfig, render_shapenet
 from pc_from_image.data.adapters.view_crop import CropConfig
 from pc_from_image.data.config import SynthConfig
 from pc_from_image.data.dataset import SynthDataset
@@ -270,6 +270,31 @@ def test_render_v2_function_and_categories(shapenet_trees, tmp_path):
     ref = normalised_design(MODEL_IDS[CHAIR].index(rec.variant["model_id"]))
     dist = surface_distance(ref, rec.points[:300].astype(np.float64))
     assert dist.max() < 1e-5
+
+
+def test_render_refuses_foreign_or_changed_outputs(tmp_path):
+    import dataclasses
+
+    from pc_from_image.data.format import write_manifest
+    from pc_from_image.data.synth import build_manifest
+
+    base = SynthConfig()
+    cfg = SynthConfig(size=16, camera=dataclasses.replace(base.camera, views=1))
+    tree = tmp_path / "tree"
+    for mid in ("a", "b"):
+        write_obj(tree / CHAIR / mid / "model.obj", design_parts(0), np.eye(4))
+    procedural = tmp_path / "procedural"
+    write_manifest(procedural, build_manifest(procedural, cfg, ("chair",), ("chair",), "complete"))
+    with pytest.raises(ValueError, match="not rendered from ShapeNet"):
+        render_shapenet(tree, procedural, cfg)
+    out = tmp_path / "out"
+    assert render_shapenet(tree, out, cfg).written == 2
+    write_obj(tree / CHAIR / "0" / "model.obj", design_parts(0), np.eye(4))  # shifts every index
+    with pytest.raises(ValueError, match="other model folders"):
+        render_shapenet(tree, out, cfg)
+    with pytest.raises(ValueError, match="no v2 model file"):
+        render_shapenet(tree, tmp_path / "o2", cfg, ShapeNetConfig(version="v2"))
+    assert not (tmp_path / "o2").exists()
 
 
 def test_render_cli_errors(tmp_path):

@@ -166,6 +166,7 @@ def scan_shapenet(root: str | Path, version: str = "auto", categories: tuple[str
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such ShapeNet folder")
+    model_ids.cache_clear()  # a fresh listing per scan; shape functions called later in this process reuse it
     if version not in ("auto", *VERSIONS):
         raise ValueError(f"version must be 'auto', 'v1' or 'v2', got {version!r}")
     if categories:

@@ -11,6 +11,8 @@ split (which the synthetic split rules cannot express: it truncates 0.8 n), the 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -18,15 +20,17 @@ from typing import Callable
 from pc_from_image.data.adapters.meshes import PART_SPLITS
 from pc_from_image.data.adapters.shapenet import (
     CATEGORY_NAMES,
+    MODEL_FILES,
     TO_CANONICAL,
     ShapeNetShapes,
     ShapeNetTree,
     scan_shapenet,
 )
 from pc_from_image.data.config import SPLITS, SplitConfig, SynthConfig
-from pc_from_image.data.format import MANIFEST_NAME, object_id, object_relpath, read_manifest, write_manifest
+from pc_from_image.data.format import MANIFEST_NAME, atomic_write_bytes, object_id, object_relpath, write_manifest
 
 SPLIT_RULES = ("r2n2",)
+SOURCE_NAME = "source.json"
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,15 @@ class ShapeNetRenderSummary:
         return self.views_written / self.seconds if self.seconds > 0 else 0.0
 
 
+def _model_list_digests(tree: ShapeNetTree) -> dict[str, str]:
+    """sha256 of each category's sorted model ids: object index i means the same model only while it is unchanged."""
+    out = {}
+    for cat in tree.categories:
+        ids = "\n".join(m.model_id for m in tree.models if m.category == cat)
+        out[cat] = hashlib.sha256(ids.encode()).hexdigest()
+    return out
+
+
 def _source_block(tree: ShapeNetTree, cfg: ShapeNetConfig) -> dict:
     return {
         "kind": "shapenet",
@@ -78,23 +91,44 @@ def _source_block(tree: ShapeNetTree, cfg: ShapeNetConfig) -> dict:
         "part_split": cfg.part_split,
         "canonicalized": cfg.canonicalize,
         "to_canonical": TO_CANONICAL[tree.version].tolist() if cfg.canonicalize else None,
+        "model_lists": _model_list_digests(tree),
         "missing": [f"{m.synset}/{m.model_id}" for m in tree.missing()],
     }
 
 
 def _check_source(out: Path, source: dict) -> None:
-    if not Path(out, MANIFEST_NAME).is_file():
+    """Refuse an output folder that holds another data set, or one rendered with other settings / another tree.
+
+    DIR/source.json is written before any object (data.synth rewrites the manifest during the run),
+    so an interrupted ShapeNet run is recognised as such.
+    """
+    marker = Path(out, SOURCE_NAME)
+    if not marker.is_file():
+        if Path(out, MANIFEST_NAME).is_file():
+            raise ValueError(f"{out} holds a data set not rendered from ShapeNet (no {SOURCE_NAME}); use a new output folder")
         return
-    old = read_manifest(out).get("source")
-    if old is None:
-        return  # an interrupted run: data.synth's resume check on the config still applies
+    old = json.loads(marker.read_text())
     keys = ("kind", "version", "split_rule", "part_split", "canonicalized")
     diff = [k for k in keys if old.get(k) != source.get(k)]
+    changed = [c for c, h in source["model_lists"].items() if c in old.get("model_lists", {}) and old["model_lists"][c] != h]
     if diff:
         raise ValueError(
             f"{out} holds a data set rendered from ShapeNet with different settings (differs in: {', '.join(diff)}); "
             "use a new output folder or the same options to resume"
         )
+    if changed:
+        raise ValueError(
+            f"{out} was rendered from a ShapeNet tree with other model folders in {', '.join(changed)} "
+            "(object indices would name other models); use a new output folder"
+        )
+
+
+def _write_source(out: Path, source: dict) -> None:
+    marker = Path(out, SOURCE_NAME)
+    merged = dict(source)
+    if marker.is_file():  # keep the digests of categories rendered earlier into the same folder
+        merged["model_lists"] = {**json.loads(marker.read_text()).get("model_lists", {}), **source["model_lists"]}
+    atomic_write_bytes(marker, (json.dumps(merged, indent=1, sort_keys=True) + "\n").encode())
 
 
 def apply_r2n2_manifest(manifest: dict, tree: ShapeNetTree, source: dict) -> dict:
@@ -102,12 +136,17 @@ def apply_r2n2_manifest(manifest: dict, tree: ShapeNetTree, source: dict) -> dic
     by_key = {(m.category, m.index): m for m in tree.models}
     categories = list(manifest["categories"])
     per_category = {c: {s: 0 for s in SPLITS} for c in categories}
+    # a file whose index the tree does not have cannot be one of its models (the digests guard the rest)
+    manifest["objects"] = [e for e in manifest["objects"] if (e["category"], e["index"]) in by_key]
     for entry in manifest["objects"]:
         m = by_key[(entry["category"], entry["index"])]
         entry["split"] = m.split
         entry["synset"] = m.synset
         entry["model_id"] = m.model_id
         per_category[m.category][m.split] += 1
+    manifest["counts"]["objects"] = len(manifest["objects"])
+    manifest["counts"]["views"] = len(manifest["objects"]) * int(manifest["views_per_object"])
+    manifest["counts"]["bytes"] = sum(int(e["bytes"]) for e in manifest["objects"])
     manifest["counts"]["per_category"] = per_category
     manifest["counts"]["per_split"] = {s: sum(per_category[c][s] for c in categories) for s in SPLITS}
     manifest["splits"] = {s: [e["id"] for e in manifest["objects"] if e["split"] == s] for s in SPLITS}
@@ -132,13 +171,18 @@ def render_shapenet(
 
     out = Path(out)
     tree = scan_shapenet(root, shapenet.version, cfg.categories or None)
+    present = tree.present()
+    if not present:
+        raise ValueError(
+            f"{tree.root}: no {tree.version} model file ({MODEL_FILES[tree.version]}) in {', '.join(tree.categories)}"
+        )
     source = _source_block(tree, shapenet)
     _check_source(out, source)
+    _write_source(out, source)
     shapes = ShapeNetShapes(str(tree.root), tree.version, shapenet.part_split, shapenet.canonicalize)
     # "sorted" with val 0 is the closest synthetic rule; apply_r2n2_manifest overrides it anyway.
     base = dataclasses.replace(cfg, split=SplitConfig(train=0.8, val=0.0, rule="sorted"))
     missing_ids = {object_id(m.category, m.index) for m in tree.missing()}
-    present = tree.present()
     todo_total = sum(1 for m in present if not Path(out, object_relpath(m.category, m.index)).is_file())
     summary = ShapeNetRenderSummary(tree.root, tree.version, planned=len(present))
     summary.missing = list(source["missing"])
