@@ -225,6 +225,12 @@ class Pix3DDataset(Dataset):
     def __len__(self) -> int:
         return len(self.records)
 
+    def __getstate__(self) -> dict:
+        # DataLoader workers get the dataset pickled: loaded meshes and embree scenes stay behind.
+        state = self.__dict__.copy()
+        state["_models"] = OrderedDict()
+        return state
+
     def _model_file(self, rec: dict) -> Path | None:
         model = rec.get("model")
         if not model:
