@@ -22,44 +22,27 @@ from scipy import ndimage
 from torch.nn import functional as F
 
 from pc_from_image.geometry.projection import object_to_camera, project
+from pc_from_image.metrics.chamfer import nearest_sq_dists
 
 _FRONT_EPS = 1e-3
-
-
-def nearest_index(a: torch.Tensor, b: torch.Tensor, chunk: int = 4096) -> torch.Tensor:
-    """Index of the nearest point of b for every point of a, without gradient.
-
-    a: (N, 3), b: (M, 3) -> (N,) int64. Chunked over a so memory stays O(chunk * M).
-    """
-    if a.dim() != 2 or b.dim() != 2 or a.shape[1] != 3 or b.shape[1] != 3 or b.shape[0] == 0:
-        raise ValueError(f"a must be (N, 3) and b non-empty (M, 3), got {tuple(a.shape)}, {tuple(b.shape)}")
-    with torch.no_grad():
-        out = [torch.cdist(a[i : i + chunk], b).argmin(dim=1) for i in range(0, a.shape[0], chunk)]
-    return torch.cat(out) if out else torch.zeros(0, dtype=torch.long, device=a.device)
 
 
 def partial_to_full_loss(partial: torch.Tensor, valid: torch.Tensor, full: torch.Tensor) -> torch.Tensor:
     """L_d: mean over valid partial points of min_j |p_i - f_j|^2, averaged over clouds.
 
     partial: (B, P, 3), valid: (B, P) bool, full: (B, N, 3) -> scalar. Gradient reaches both
-    clouds (the nearest index is chosen without gradient; its squared distance is exact). Clouds
-    without valid points are skipped; 0 if none has any.
+    clouds (``metrics.chamfer.nearest_sq_dists``: index without gradient, exact squared distance
+    with it). Clouds without valid points are skipped; 0 if none has any.
     """
-    if partial.dim() != 3 or partial.shape[2] != 3 or valid.shape != partial.shape[:2]:
-        raise ValueError(f"partial must be (B, P, 3) and valid (B, P), got {tuple(partial.shape)}, {tuple(valid.shape)}")
-    if full.dim() != 3 or full.shape[2] != 3 or full.shape[0] != partial.shape[0]:
-        raise ValueError(f"full must be (B={partial.shape[0]}, N, 3), got {tuple(full.shape)}")
-    b, p, _ = partial.shape
-    index = torch.zeros(b, p, dtype=torch.long, device=partial.device)
-    for i in range(b):
-        if bool(valid[i].any()):
-            index[i, valid[i]] = nearest_index(partial[i][valid[i]], full[i])
-    nearest = full.gather(1, index[..., None].expand(-1, -1, 3))
-    d2 = torch.where(valid, (partial - nearest).pow(2).sum(-1), torch.zeros((), dtype=partial.dtype, device=partial.device))
+    if partial.dim() != 3 or partial.shape[2] != 3 or valid.shape != partial.shape[:2] or valid.dtype != torch.bool:
+        raise ValueError(f"partial must be (B, P, 3) and valid (B, P) bool, got {tuple(partial.shape)}, {tuple(valid.shape)} {valid.dtype}")
+    if full.dim() != 3 or full.shape[2] != 3 or full.shape[0] != partial.shape[0] or full.shape[1] == 0:
+        raise ValueError(f"full must be (B={partial.shape[0]}, N > 0, 3), got {tuple(full.shape)}")
+    d2 = nearest_sq_dists(partial, full, valid_a=valid)
     count = valid.sum(dim=1)
     has = count > 0
     if not bool(has.any()):
-        return partial.sum() * 0.0 + full.sum() * 0.0
+        return (partial * 0.0).sum() + (full * 0.0).sum()
     return (d2.sum(dim=1)[has] / count[has]).mean()
 
 

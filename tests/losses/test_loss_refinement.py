@@ -1,11 +1,9 @@
 import math
 
-import numpy as np
 import pytest
 import torch
 
 from pc_from_image.losses.refinement import (
-    nearest_index,
     outside_image_distance,
     partial_to_full_loss,
     projection_loss,
@@ -39,13 +37,6 @@ def test_partial_to_full_gradient_matches_min_formulation():
     ref = ((partial[:, :, None] - full[:, None]) ** 2).sum(-1).min(dim=2).values.mean(dim=1).mean()
     ref.backward()
     assert torch.allclose(g_p, partial.grad) and torch.allclose(g_f, full.grad)
-
-
-def test_nearest_index_chunks():
-    torch.manual_seed(2)
-    a, b = torch.randn(50, 3), torch.randn(11, 3)
-    want = torch.tensor([int(np.argmin([float(((a[i] - b[j]) ** 2).sum()) for j in range(11)])) for i in range(50)])
-    assert torch.equal(nearest_index(a, b, chunk=7), want)
 
 
 def test_silhouette_distance_brute_force():
@@ -152,3 +143,16 @@ def test_projection_loss_zero_inside_and_pulls_outside_points_in():
     assert loss.item() > 0 and outside.grad[0, 0, 0].item() > 0  # descent moves x towards the silhouette
     with pytest.raises(ValueError, match="dist must have the mask's shape"):
         projection_loss(inside, center, K, mask, dist=torch.zeros(1, 8, 8))
+
+
+def test_gradcheck_projection_loss_wrt_points_and_center():
+    torch.manual_seed(6)
+    s = 12
+    mask = torch.zeros(1, 1, s, s)
+    mask[0, 0, 3:8, 4:9] = 1
+    K = torch.tensor([[14.0, 15.0, 6.1, 5.9]], dtype=torch.float64)
+    dist = silhouette_distance(mask[:, 0]).double()
+    points = (torch.randn(1, 12, 3, dtype=torch.float64) * 0.9).requires_grad_(True)
+    center = torch.tensor([[6.3, 5.7, 2.7]], dtype=torch.float64, requires_grad=True)
+    assert projection_loss(points, center, K, mask, dist).item() > 0
+    assert torch.autograd.gradcheck(lambda p, c: projection_loss(p, c, K, mask, dist), (points, center), eps=1e-6, atol=1e-7)
