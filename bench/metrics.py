@@ -102,7 +102,7 @@ def main() -> None:
     }
     w = np.full(len(a), 1.0 / len(a))
     if ot is not None:
-        emd_fns["pot_ot_emd"] = lambda: float(np.sum(ot.emd(w, w, ot.dist(a, b)) * ot.dist(a, b)))
+        emd_fns["pot_ot_emd"] = lambda: float(ot.emd2(w, w, ot.dist(a, b)))  # cost matrix included, as ours
     slow, _ = interleaved_ms(emd_fns, max(3, repeats // 2))
     times = {**fast, **slow}
 

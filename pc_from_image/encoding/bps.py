@@ -15,24 +15,27 @@ Encoding. ``delta_j = x_{n(j)} - b_j`` with ``n(j) = argmin_i |x_i - b_j|``: the
 without gradient, the gather ``x_{n(j)}`` is differentiable, so a loss on the encoding reaches the
 input points (end-to-end training through the back-projected depth).
 
-Search (chosen by measurement, 2-core Xeon, torch 2 threads, k=32 -> 32768 grid points against
-N=1024 input points, median ms per cloud; bench/encoding.py prints the current numbers):
+Search (chosen by measurement; bench/encoding.py, 2-core Xeon shared with other jobs, load ~2.7,
+torch 2 threads, k=32 -> 32768 grid points against N=1024 points, median ms per cloud, methods
+interleaved per repeat):
 
-    cloud             bare cKDTree(points).query(grid)  ours (leafsize 32, sliding midpoint)  torch.cdist chunked
-    uniform cube           11.0                              11.0                                 47
-    sphere surface         19.3                              17.4                                 47
-    visible hemisphere     20.6                              17.9                                 47
-    3 faces of a box       16.7                              15.8                                 47
+    cloud                   ours   bare cKDTree(points).query(grid)   ours/bare   chunked torch.cdist
+    uniform in a cube       11.1   10.2                                1.09        184
+    sphere surface          19.1   20.4                                0.94        188
+    visible hemisphere      19.5   21.2                                0.92         96
+    chair, front-facing     22.5   23.6                                0.95         57
+    airplane, front-facing  37.1   47.1                                0.79        189
+    lamp, front-facing      18.1   19.7                                0.92        186
 
 A KD-tree on the N input points queried by the fixed grid wins: the cdist brute force touches all
-33.5 M pairs, and a voxel/octree trick (query only the corners of grid blocks and fill a block when all
-eight corners share one nearest point, exact because Voronoi cells are convex) was slower (21-25 ms):
-near a surface the cells are smaller than a block, so almost every grid point still needs a query.
-Far-away grid points are the expensive queries; a sliding-midpoint tree with 32-point leaves prunes
-them better than the default balanced 16-point tree, which is why ours is a little faster than the bare
-query. ``workers=2`` halves the time on an idle machine but not when the two cores are shared (DESIGN.md),
-so the default is 1. point-cloud-utils' nanoflann query is about 2x faster still, but it is not a
-dependency of the package (bench/encoding.py reports it for reference).
+33.5 M pairs. A voxel/octree trick (query only the corners of grid blocks and fill a block when all
+eight corners share one nearest point, exact because Voronoi cells are convex) saved under 10 % of
+the queries and was slower; so was a coarse-to-fine pass giving per-bucket distance upper bounds.
+Far-away grid points are the expensive queries (thin, flat clouds like the airplane's wings); a
+sliding-midpoint tree with 32-point leaves prunes them better than the default balanced 16-point
+tree, which is why ours is at or below the bare query. ``workers=2`` helps only when a core is free
+(DESIGN.md), so the default is 1. point-cloud-utils' nanoflann query is about 2x faster still
+(5-15 ms), but it is not a dependency of the package (bench/encoding.py reports it for reference).
 """
 
 from __future__ import annotations

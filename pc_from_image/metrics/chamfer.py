@@ -111,9 +111,12 @@ def nearest_sq_dists(
 
 
 def _safe_sqrt(d: torch.Tensor) -> torch.Tensor:
-    # sqrt has an infinite derivative at 0 (coincident points); use 0 there instead.
+    # sqrt has an infinite derivative at 0 (coincident points); use 0 there instead. d * rsqrt(d)
+    # rather than sqrt(d): on CPU torch runs sqrt multi-threaded even for 1k elements, which costs
+    # ~7 ms of thread wake-up when the cores are shared; rsqrt and mul stay single-threaded.
     pos = d > 0
-    return torch.where(pos, torch.where(pos, d, torch.ones_like(d)).sqrt(), torch.zeros_like(d))
+    safe = torch.where(pos, d, torch.ones_like(d))
+    return torch.where(pos, d * safe.rsqrt(), torch.zeros_like(d))
 
 
 def _masked_mean(d: torch.Tensor, valid: torch.Tensor | None) -> torch.Tensor:

@@ -12,8 +12,9 @@ partition (each cell receives the same number of points of each cloud, split at 
 median), solve every 32-point cell exactly, then ``passes`` times re-solve groups of 128 matched pairs
 exactly, the groups being k-d cells of the pair midpoints in a random rotation (seeded: deterministic).
 Each re-solve can only lower the cost. Measured on 1024-point pairs (bench/metrics.py, 10 random
-cube pairs and 10 resampled-shape pairs): mean excess over exact about 5 %, worst about 12 %,
-at roughly a third of the exact solver's time; we state the bound as <= 20 % (tests check it).
+cube pairs: mean excess over exact 4.2 %, worst 7.3 %; 10 pairs of independent surface samplings of
+procedural shapes: mean 5.3 %, worst 13.5 %) at 19 ms against 53 ms for the exact solver; we state
+the bound as <= 20 % (tests check it).
 Alternatives measured and rejected: a vectorised torch auction with epsilon-scaling is accurate
 (< 1e-4 relative) but needs thousands of bidding rounds, 5-8x slower than exact on this CPU;
 Sinkhorn is 5-10x slower (DESIGN.md); scipy's sparse LAPJVsp on k-NN graphs is no faster.

@@ -18,7 +18,7 @@ import math
 
 import torch
 
-from pc_from_image.metrics.chamfer import _masked_mean, nearest_sq_dists
+from pc_from_image.metrics.chamfer import _masked_mean, _safe_sqrt, nearest_sq_dists
 
 
 def precision_recall(
@@ -32,8 +32,8 @@ def precision_recall(
     if not (isinstance(tau, (int, float)) and math.isfinite(tau) and tau > 0):
         raise ValueError(f"tau must be a positive finite distance, got {tau!r}")
     with torch.no_grad():
-        d_pg = nearest_sq_dists(pred, gt, valid_pred, valid_gt).sqrt()
-        d_gp = nearest_sq_dists(gt, pred, valid_gt, valid_pred).sqrt()
+        d_pg = _safe_sqrt(nearest_sq_dists(pred, gt, valid_pred, valid_gt))
+        d_gp = _safe_sqrt(nearest_sq_dists(gt, pred, valid_gt, valid_pred))
         hit_p = (d_pg < tau).to(pred.dtype)
         hit_g = (d_gp < tau).to(pred.dtype)
         if valid_pred is not None:
