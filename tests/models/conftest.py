@@ -102,8 +102,3 @@ def make_config():
     """The ``tiny_config`` factory, for tests that need variants."""
     return tiny_config
 
-
-@pytest.fixture
-def render():
-    """The ``render_ellipsoid`` function."""
-    return render_ellipsoid
