@@ -1,0 +1,120 @@
+"""Reconstruct many photos with one loaded model: prepare, batch, write; one failure never stops the rest."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pc_from_image.inference.inputs import Job
+from pc_from_image.inference.outputs import OutputOptions, OutputWriteError, is_complete, output_paths, write_outputs
+from pc_from_image.inference.prepare import FocalOptions, Prepared, prepare
+from pc_from_image.inference.reconstructor import Reconstructor
+from pc_from_image.io.errors import InputFileError
+
+STATUSES = ("ok", "failed", "skipped")
+
+
+@dataclass
+class Outcome:
+    """What happened to one job: status "ok" | "failed" | "skipped"; message: one line (failures);
+    sidecar: the written sidecar path (ok); warnings: notes about the input (ok)."""
+
+    job: Job
+    status: str
+    message: str = ""
+    sidecar: Path | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+def one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _failure(job: Job, exc: BaseException) -> str:
+    if isinstance(exc, (InputFileError, OutputWriteError)):
+        return one_line(str(exc))  # already starts with the file
+    if isinstance(exc, (ValueError, OSError)):
+        return one_line(f"{job.image}: {exc}")
+    return one_line(f"{job.image}: internal error ({type(exc).__name__}: {exc}); please report it")
+
+
+def run_jobs(
+    jobs: list[Job],
+    reconstructor: Reconstructor,
+    out_dir: Path,
+    focal: FocalOptions,
+    options: OutputOptions,
+    skip_existing: bool = False,
+    on_outcome: Callable[[Outcome], None] | None = None,
+) -> list[Outcome]:
+    """Every job once, in order, batched by reconstructor.batch_size; on_outcome is called per job."""
+    outcomes: list[Outcome] = []
+
+    def _done(outcome: Outcome) -> None:
+        outcomes.append(outcome)
+        if on_outcome is not None:
+            on_outcome(outcome)
+
+    pending: list[tuple[Job, Prepared]] = []
+
+    def _flush() -> None:
+        if not pending:
+            return
+        items = [p for _, p in pending]
+        try:
+            results = reconstructor.reconstruct(items)
+        except Exception:  # noqa: BLE001 - retry one by one so one bad photo fails alone
+            results = []
+            for p in items:
+                try:
+                    results.extend(reconstructor.reconstruct([p]))
+                except Exception as exc:  # noqa: BLE001
+                    results.append(exc)
+        for (job, prep), result in zip(pending, results):
+            if isinstance(result, BaseException):
+                _done(Outcome(job, "failed", _failure(job, result)))
+                continue
+            try:
+                write_outputs(out_dir, job.stem, prep, result, options, reconstructor.info, reconstructor.device, input_label=str(job.image))
+            except Exception as exc:  # noqa: BLE001 - reported as one line, the batch goes on
+                _done(Outcome(job, "failed", _failure(job, exc)))
+                continue
+            _done(Outcome(job, "ok", sidecar=output_paths(out_dir, job.stem, options.formats)["sidecar"], warnings=list(prep.warnings)))
+        pending.clear()
+
+    for job in jobs:
+        if job.error is not None:
+            _done(Outcome(job, "failed", one_line(job.error)))
+            continue
+        if skip_existing and is_complete(out_dir, job.stem, options.formats):
+            _done(Outcome(job, "skipped", f"{job.image}: outputs exist"))
+            continue
+        try:
+            prepared = prepare(job.image, job.mask, focal, reconstructor.preprocessing)
+        except Exception as exc:  # noqa: BLE001 - one line per bad photo, the others continue
+            _done(Outcome(job, "failed", _failure(job, exc)))
+            continue
+        pending.append((job, prepared))
+        if len(pending) >= reconstructor.batch_size:
+            _flush()
+    _flush()
+    return outcomes
+
+
+@dataclass
+class Summary:
+    ok: int
+    failed: int
+    skipped: int
+    seconds: float
+
+    @property
+    def images_per_second(self) -> float:
+        return self.ok / self.seconds if self.seconds > 0 else 0.0
+
+
+def summarise(outcomes: list[Outcome], started: float) -> Summary:
+    count = {s: sum(o.status == s for o in outcomes) for s in STATUSES}
+    return Summary(count["ok"], count["failed"], count["skipped"], time.perf_counter() - started)
