@@ -11,9 +11,11 @@ import typer
 
 from pc_from_image import __version__
 from pc_from_image.cli import compare as compare_cmd
+from pc_from_image.cli import reconstruct as reconstruct_cmd
 from pc_from_image.cli import render as render_cmd
 from pc_from_image.cli import synth as synth_cmd
 from pc_from_image.cli import train as train_cmd
+from pc_from_image.cli import view as view_cmd
 
 app = typer.Typer(
     name="pcfi",
@@ -43,6 +45,8 @@ app.command("compare")(compare_cmd.compare)
 app.command("synth")(synth_cmd.synth)
 app.command("render")(render_cmd.render)
 app.command("train")(train_cmd.train)
+app.command("reconstruct")(reconstruct_cmd.reconstruct)
+app.command("view")(view_cmd.view)
 
 
 def main() -> None:
