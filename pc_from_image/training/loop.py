@@ -27,7 +27,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, DistributedSampler, Subset
 
 from pc_from_image.io.atomic import atomic_write_text
-from pc_from_image.losses.joint import LossWeights, joint_loss
+from pc_from_image.losses.joint import LossWeights
 from pc_from_image.training.checkpoint import (
     CheckpointError,
     build_model,
@@ -39,7 +39,7 @@ from pc_from_image.training.checkpoint import (
     save_checkpoint,
 )
 from pc_from_image.training.config import TrainConfig
-from pc_from_image.training.distributed import DistContext, all_reduce_sum, setup_distributed, teardown
+from pc_from_image.training.distributed import DistContext, all_reduce_sum, barrier, setup_distributed, teardown
 from pc_from_image.training.rng import capture_rng, restore_rng, seed_everything
 from pc_from_image.training.samples import TrainingSamples
 from pc_from_image.training.stages import (
@@ -49,6 +49,7 @@ from pc_from_image.training.stages import (
     score_name,
     set_mode,
     set_trainable,
+    stage_loss,
     stage_weights,
 )
 
@@ -93,6 +94,17 @@ def epoch_batches(sampler: DistributedSampler, epoch: int, batch_size: int, skip
 
 def to_device(batch: dict[str, Any], device: torch.device) -> dict[str, Any]:
     return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+
+
+def to_cpu(obj: Any) -> Any:
+    """A copy of nested dicts / lists / tuples with every tensor on the CPU (checkpoints load anywhere)."""
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().cpu()
+    if isinstance(obj, dict):
+        return type(obj)((k, to_cpu(v)) for k, v in obj.items())
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(to_cpu(v) for v in obj)
+    return obj
 
 
 def as_float32(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
@@ -169,7 +181,10 @@ def train(cfg: TrainConfig, console=None) -> TrainResult:
     cfg.validate()
     ctx = setup_distributed(cfg.device)
     try:
-        return _Run(cfg, ctx, console).run()
+        result = _Run(cfg, ctx, console).run()
+        # Leave together: a rank that tears gloo down while rank 0 still writes files aborts.
+        barrier(ctx)
+        return result
     finally:
         teardown(ctx)
 
@@ -261,11 +276,16 @@ class _Run:
         cfg = self.cfg
         cats = list(cfg.categories) or None
         preload = _PRELOAD[cfg.preload]
-        dt = bool(self.weights.projection)
+        w = self.weights
+        extra = {
+            "with_silhouette_dt": bool(w.projection),
+            "grid_targets_k": self.model_cfg.completion.grid_k if (w.delta or w.confidence) else 0,
+            "confidence_sigma": w.confidence_sigma,
+        }
         train_views = SynthDataset(cfg.data, "train", categories=cats, preload=preload, n_points=cfg.gt_points)
-        self.train_set = TrainingSamples(train_views, self.model_cfg, with_silhouette_dt=dt)
+        self.train_set = TrainingSamples(train_views, self.model_cfg, **extra)
         val_views = SynthDataset(cfg.data, "val", categories=cats, preload=preload, n_points=cfg.gt_points)
-        val_set = TrainingSamples(val_views, self.model_cfg, with_silhouette_dt=dt)
+        val_set = TrainingSamples(val_views, self.model_cfg, **extra)
         picked = evenly_spaced(len(val_set), cfg.val_items)
         self.val_count = len(picked)
         self.val_set = Subset(val_set, picked[self.ctx.rank :: self.ctx.world_size])
@@ -299,8 +319,8 @@ class _Run:
             "stage": self.cfg.stage,
             "config": {"model": self.model_cfg.to_dict(), "train": self.cfg.to_dict()},
             "preprocessing": self.model_cfg.preprocessing(),
-            "model": self.model.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
+            "model": to_cpu(self.model.state_dict()),
+            "optimizer": to_cpu(self.optimizer.state_dict()),
             "scaler": self.scaler.state_dict() if self.scaler.is_enabled() else None,
             "step": self.step,
             "rng": capture_rng(),
@@ -331,7 +351,7 @@ class _Run:
                 batch = to_device(batch, self.device)
                 with autocast(self.device, self.use_amp):
                     outputs = self.forward(batch)
-                total, parts = joint_loss(as_float32(outputs), batch, self.weights)
+                total, parts = stage_loss(as_float32(outputs), batch, self.weights)
                 b = batch["image"].shape[0]
                 for k, v in {"total": total.detach(), **parts}.items():
                     sums[k] = sums.get(k, 0.0) + float(v) * b
@@ -361,7 +381,7 @@ class _Run:
         set_mode(self.model, cfg.stage, training=True)
         with autocast(self.device, self.use_amp):
             outputs = self.ddp(batch)
-        total, parts = joint_loss(as_float32(outputs), batch, self.weights)
+        total, parts = stage_loss(as_float32(outputs), batch, self.weights)
         if not bool(torch.isfinite(total)):
             raise FloatingPointError(
                 f"non-finite loss at step {self.step}: " + ", ".join(f"{k}={float(v):.4g}" for k, v in parts.items())
@@ -408,8 +428,9 @@ class _Run:
         progress = _Progress(cfg.progress and ctx.is_main, cfg.steps, self.step, self.console)
         if self.init_report:
             progress.print(f"init_from {self.init_report['path']}: loaded {self.init_report['loaded']}, fresh {self.init_report['fresh']}")
-        train_metrics: dict[str, float] = {}
-        val_metrics: dict[str, float] | None = None
+        stored = (self.resumed or {}).get("metrics") or {}
+        train_metrics: dict[str, float] = dict(stored.get("train") or {})
+        val_metrics: dict[str, float] | None = stored.get("val")
         window: dict[str, float] = {}
         window_steps = 0
         window_time = 0.0

@@ -9,6 +9,9 @@ For every view of ``SynthDataset`` (S_data x S_data) this yields, at the network
     gt_depth_rel (1, S, S) float32 camera z minus z_c inside the mask, 0 outside (object units)
     gt_points (N, 3) float32       ground-truth surface samples, view object frame
     silhouette_dt (S, S) float32   pixel distance to the silhouette (only when L_p is on)
+    grid_delta (k^3, 3), grid_confidence (k^3,) float32
+                                   the grid-head targets of gt_points (losses.grid_targets; only
+                                   when asked for, so DataLoader workers compute them)
     category, object (int64)
 
 When S_data != S the image is resized with OpenCV "area"/"linear", mask and depth with exact
@@ -57,11 +60,21 @@ class TrainingSamples(Dataset):
     """A view data set (SynthDataset or a Subset of it) as network inputs + targets (module docstring).
 
     model_cfg decides S and the normalisation; with_silhouette_dt adds the distance field L_p needs
-    (computed here, so DataLoader workers do it off the training process).
+    and grid_targets_k > 0 the grid-head targets on a k^3 grid (both computed here, so DataLoader
+    workers do it off the training process).
     """
 
-    def __init__(self, views: Dataset, model_cfg: ModelConfig, with_silhouette_dt: bool = False) -> None:
+    def __init__(
+        self,
+        views: Dataset,
+        model_cfg: ModelConfig,
+        with_silhouette_dt: bool = False,
+        grid_targets_k: int = 0,
+        confidence_sigma: float | None = None,
+    ) -> None:
         self.views = views
+        self.grid_targets_k = grid_targets_k
+        self.confidence_sigma = confidence_sigma
         self.size = model_cfg.depth.input_size
         self.mean = torch.tensor(model_cfg.depth.mean, dtype=torch.float32).reshape(3, 1, 1)
         self.std = torch.tensor(model_cfg.depth.std, dtype=torch.float32).reshape(3, 1, 1)
@@ -97,4 +110,9 @@ class TrainingSamples(Dataset):
             from pc_from_image.losses.refinement import silhouette_distance
 
             out["silhouette_dt"] = silhouette_distance(mask)[0]
+        if self.grid_targets_k:
+            from pc_from_image.losses.grid_targets import grid_targets
+
+            delta, conf = grid_targets(item["points"][None], self.grid_targets_k, self.confidence_sigma)
+            out["grid_delta"], out["grid_confidence"] = delta[0], conf[0]
         return out

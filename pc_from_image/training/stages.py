@@ -22,7 +22,8 @@ from torch import nn
 
 from pc_from_image.config import ModelConfig, get_preset
 from pc_from_image.geometry.projection import backproject_object
-from pc_from_image.losses.joint import LossWeights
+from pc_from_image.losses.grid_targets import confidence_loss, delta_loss
+from pc_from_image.losses.joint import LossWeights, joint_loss
 from pc_from_image.training.config import TrainConfig, apply_overrides
 
 _GRID_TERMS = ("delta", "confidence")
@@ -74,6 +75,34 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
     if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "center", "partial_to_full")):
         raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, center and partial_to_full must be 0")
     return w
+
+
+def stage_loss(
+    outputs: dict[str, torch.Tensor], batch: dict[str, torch.Tensor], weights: LossWeights
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """losses.joint.joint_loss, except that the grid-head targets come from the batch when it has them.
+
+    TrainingSamples computes ``grid_delta`` / ``grid_confidence`` per item with
+    losses.grid_targets.grid_targets (the same function joint_loss calls), so DataLoader workers do
+    that KD-tree work in parallel with the training step. Returns (total, {term: detached value}).
+    """
+    w = weights
+    if "grid_delta" not in batch or not (w.delta or w.confidence):
+        return joint_loss(outputs, batch, w)
+    rest = dataclasses.replace(w, delta=0.0, confidence=0.0)
+    total: torch.Tensor | float = 0.0
+    parts: dict[str, torch.Tensor] = {}
+    if any(getattr(rest, f.name) for f in dataclasses.fields(rest) if f.name != "confidence_sigma"):
+        total, parts = joint_loss(outputs, batch, rest)
+    if w.delta:
+        d = delta_loss(outputs["delta"], batch["grid_delta"])
+        total = total + w.delta * d
+        parts["delta"] = d.detach()
+    if w.confidence:
+        c = confidence_loss(outputs["confidence"], batch["grid_confidence"])
+        total = total + w.confidence * c
+        parts["confidence"] = c.detach()
+    return total, parts
 
 
 def score_name(stage: str) -> str:

@@ -212,3 +212,33 @@ def test_training_samples_items(tiny_data, tiny_overrides):
     torch.testing.assert_close(ratio, torch.ones_like(ratio), rtol=0, atol=2e-4)
     dt = item["silhouette_dt"]
     assert dt.shape == (32, 32) and bool((dt[item["mask"][0]] == 0).all()) and bool((dt[~item["mask"][0]] >= 1).all())
+
+
+def test_precomputed_grid_targets_give_the_joint_loss(tiny_data, tiny_overrides):
+    from torch.utils.data import default_collate
+
+    from pc_from_image.data.dataset import SynthDataset
+    from pc_from_image.losses.joint import joint_loss
+    from pc_from_image.training.checkpoint import build_model
+    from pc_from_image.training.samples import TrainingSamples
+    from pc_from_image.training.stages import StageForward, model_config_for, stage_loss, stage_weights
+
+    model_cfg = model_config_for(_cfg(overrides=tiny_overrides))
+    views = SynthDataset(tiny_data, "train", n_points=256)
+    plain = TrainingSamples(views, model_cfg, with_silhouette_dt=True)
+    with_targets = TrainingSamples(views, model_cfg, with_silhouette_dt=True, grid_targets_k=16)
+    batch = default_collate([with_targets[i] for i in (0, 3)])
+    assert batch["grid_delta"].shape == (2, 16**3, 3) and batch["grid_confidence"].shape == (2, 16**3)
+    assert set(batch) - set(default_collate([plain[0]])) == {"grid_delta", "grid_confidence"}
+    torch.manual_seed(0)
+    model = build_model("pipeline", model_cfg).eval()
+    for stage in ("completion", "joint"):
+        weights = stage_weights(stage, model_cfg, {"delta": 0.5, "confidence": 2.0})
+        with torch.no_grad():
+            outputs = StageForward(model, stage)(batch)
+        ref_total, ref_parts = joint_loss(outputs, {k: v for k, v in batch.items() if not k.startswith("grid_")}, weights)
+        total, parts = stage_loss(outputs, batch, weights)
+        assert set(parts) == set(ref_parts)
+        for name in parts:
+            torch.testing.assert_close(parts[name], ref_parts[name], rtol=1e-6, atol=1e-7)
+        torch.testing.assert_close(total, ref_total, rtol=1e-6, atol=1e-6)
