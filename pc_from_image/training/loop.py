@@ -58,6 +58,9 @@ BEST = "best.pt"
 LOG = "log.jsonl"
 CONFIG = "config.json"
 _PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
+# Short names keep the progress line within a terminal; log.jsonl has the full names.
+_SHORT = {"total": "loss", "depth": "dep", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
+          "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp"}
 
 
 @dataclass
@@ -152,7 +155,7 @@ class _Progress:
 
         self.bar = Progress(
             TextColumn("[bold]train"),
-            BarColumn(),
+            BarColumn(bar_width=20),
             MofNCompleteColumn(),
             TextColumn("{task.fields[losses]}"),
             TimeElapsedColumn(),
@@ -164,7 +167,7 @@ class _Progress:
 
     def update(self, step: int, losses: dict[str, float]) -> None:
         if self.bar is not None:
-            text = " ".join(f"{k} {v:.4g}" for k, v in losses.items())
+            text = " ".join(f"{_SHORT.get(k, k)} {v:.3g}" for k, v in losses.items())
             self.bar.update(self.task, completed=step, losses=text)
 
     def print(self, text: str) -> None:

@@ -34,7 +34,8 @@ def chain(tiny_data, tmp_path_factory):
         results[stage] = _train(["--stage", stage, "--out", str(root / stage), *base, *extra])
         previous = stage
     for stage in ("psgn", "pcn"):
-        extra = ["--init-from", str(root / "depth" / "last.pt")] if stage == "pcn" else []
+        # psgn also exercises bf16 autocast and the wall-clock checkpoint timer (every step here).
+        extra = ["--init-from", str(root / "depth" / "last.pt")] if stage == "pcn" else ["--amp", "--checkpoint-every-s", "1e-9"]
         results[stage] = _train(["--stage", stage, "--out", str(root / stage), *base, *extra])
     return root, results
 
@@ -99,3 +100,16 @@ def test_cli_errors_are_one_line(tiny_data, tmp_path):
         assert res.exit_code == 2, (extra, res.output)
         lines = [line for line in res.output.splitlines() if line.strip()]
         assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], (extra, res.output)
+
+
+def test_amp_and_periodic_checkpoints(chain):
+    root, _ = chain
+    ckpt = torch.load(root / "psgn" / "last.pt", weights_only=True)
+    assert ckpt["config"]["train"]["amp"] is True and ckpt["scaler"] is None  # bf16 on the CPU: no GradScaler
+
+    def last_saves(stage):
+        log = [json.loads(line) for line in (root / stage / "log.jsonl").read_text().splitlines()]
+        return [r["step"] for r in log if r["event"] == "checkpoint" and r["file"] == "last.pt"]
+
+    assert last_saves("psgn") == [1, 2]  # the timer fired after step 1; the end writes step 2
+    assert last_saves("depth") == [2]  # default 300 s: only the final write
