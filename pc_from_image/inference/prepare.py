@@ -152,15 +152,25 @@ def _auto_mask(info: PhotoInfo, decoded: Upright | None) -> np.ndarray:
     return upsample_mask(grabcut_mask(rgb_array(up.image)), up)
 
 
+def _inside(box: tuple[int, int, int], w: int, h: int) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1): the part of the square box inside a w x h image."""
+    bx, by, side = box
+    return max(bx, 0), max(by, 0), min(bx + side, w), min(by + side, h)
+
+
 def _crop_image(up: Upright, K_work: Intrinsics, box: tuple[int, int, int], size: int) -> tuple[np.ndarray, Intrinsics]:
     """The square box of the decoded photo at size x size; only the part inside the image is converted."""
-    bx, by, side = box
-    w, h = up.image.size
-    ix0, iy0 = max(bx, 0), max(by, 0)
-    ix1, iy1 = min(bx + side, w), min(by + side, h)
+    ix0, iy0, ix1, iy1 = _inside(box, *up.image.size)
     inside = rgb_array(up.image.crop((ix0, iy0, ix1, iy1)))
     K_inside = K_work.crop(ix0, iy0, ix1 - ix0, iy1 - iy0)
-    return crop_and_resize(inside, K_inside, (bx - ix0, by - iy0, side), size)
+    return crop_and_resize(inside, K_inside, (box[0] - ix0, box[1] - iy0, box[2]), size)
+
+
+def _crop_mask(mask: np.ndarray, K_full: Intrinsics, box: tuple[int, int, int], size: int) -> tuple[np.ndarray, Intrinsics]:
+    """crop_and_resize of the full-size mask, without copying the whole of it."""
+    ix0, iy0, ix1, iy1 = _inside(box, mask.shape[1], mask.shape[0])
+    K_inside = K_full.crop(ix0, iy0, ix1 - ix0, iy1 - iy0)
+    return crop_and_resize(mask[iy0:iy1, ix0:ix1], K_inside, (box[0] - ix0, box[1] - iy0, box[2]), size)
 
 
 def prepare(
@@ -236,7 +246,7 @@ def prepare(
     crop_box = (ox + s * box[0], oy + s * box[1], s * box[2])
     rgb, K = _crop_image(up, K_work, box, S)
     up = None
-    crop_mask, K_mask = crop_and_resize(full_mask, K_full, crop_box, S)
+    crop_mask, K_mask = _crop_mask(full_mask, K_full, crop_box, S)
     if not np.allclose(K.as_vector(), K_mask.as_vector(), rtol=1e-9, atol=1e-9):
         raise RuntimeError(f"{path}: image and mask crops disagree on K ({K} vs {K_mask}); this is a bug")
     if not crop_mask.any():

@@ -210,7 +210,7 @@ def mask_values(image, lossy: bool) -> np.ndarray:
         return alpha
     if image.mode in _SIXTEEN_BIT_MODES or image.mode == "F":
         return np.nan_to_num(np.asarray(image).astype(np.float64)) > 0
-    grey = np.asarray(image.convert("L"))
+    grey = np.asarray(image if image.mode == "L" else image.convert("L"))
     return grey > (LOSSY_MASK_THRESHOLD if lossy else 0)
 
 
@@ -236,23 +236,29 @@ def mask_from_file(path: str | os.PathLike[str], photo: PhotoInfo) -> np.ndarray
     """
     path = Path(path)
     info = probe_photo(path)
-    with _open(path) as im:
-        try:
-            im.load()
-            own = apply_orientation(im, info.orientation) if info.orientation != 1 else im.copy()
-        except (OSError, SyntaxError, ValueError) as exc:
-            raise _decode_error(path, exc) from None
-    if own.size == photo.size and photo.size != photo.stored_size:
-        upright = own
-    elif own.size == photo.stored_size:
-        upright = apply_orientation(own, photo.orientation) if photo.orientation != 1 else own
+    own_size = oriented_size(*info.stored_size, info.orientation)
+    if own_size == photo.size and photo.size != photo.stored_size:
+        turn = 1  # already upright
+    elif own_size == photo.stored_size:
+        turn = photo.orientation
     else:
         raise ImageFileError(
             path,
-            f"mask is {own.size[0]}x{own.size[1]} but the photo {photo.path.name} is {photo.size[0]}x{photo.size[1]}",
+            f"mask is {own_size[0]}x{own_size[1]} but the photo {photo.path.name} is {photo.size[0]}x{photo.size[1]}",
             "give a mask of the photo's size (same pixel grid)",
         )
-    return mask_values(upright, lossy=info.format in _LOSSY_FORMATS)
+    with _open(path) as im:
+        try:
+            im.load()
+        except (OSError, SyntaxError, ValueError) as exc:
+            raise _decode_error(path, exc) from None
+        # Decide on the bool array of the stored grid, then turn it: one byte per pixel, few copies.
+        values = mask_values(apply_orientation(im, info.orientation) if info.orientation != 1 else im, lossy=info.format in _LOSSY_FORMATS)
+    if turn != 1:
+        from PIL import Image
+
+        values = np.asarray(apply_orientation(Image.fromarray(values), turn), dtype=bool)
+    return values
 
 
 def upsample_mask(mask: np.ndarray, upright: Upright) -> np.ndarray:
