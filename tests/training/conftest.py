@@ -60,6 +60,7 @@ def tiny_data(tmp_path_factory) -> Path:
     return make_dataset(tmp_path_factory.mktemp("data") / "boxes")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def tiny_overrides() -> dict:
+    """TINY_OVERRIDES (tests copy it, never modify it)."""
     return dict(TINY_OVERRIDES)

@@ -25,11 +25,9 @@ from pc_from_image.training.stages import model_config_for
 
 
 @pytest.fixture(scope="module")
-def depth_run(tiny_data, tmp_path_factory):
-    from conftest import TINY_OVERRIDES
-
+def depth_run(tiny_data, tiny_overrides, tmp_path_factory):
     out = tmp_path_factory.mktemp("runs") / "depth"
-    cfg = TrainConfig(stage="depth", data=str(tiny_data), out=str(out), overrides=TINY_OVERRIDES, steps=2, batch_size=2, progress=False)
+    cfg = TrainConfig(stage="depth", data=str(tiny_data), out=str(out), overrides=tiny_overrides, steps=2, batch_size=2, progress=False)
     train(cfg)
     return out
 

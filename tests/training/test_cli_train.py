@@ -20,13 +20,11 @@ def _train(args: list[str]):
 
 
 @pytest.fixture(scope="module")
-def chain(tiny_data, tmp_path_factory):
+def chain(tiny_data, tiny_overrides, tmp_path_factory):
     """depth -> completion -> joint, each initialised from the previous stage's last.pt."""
-    from conftest import TINY_OVERRIDES
-
     root = tmp_path_factory.mktemp("cli")
     base = ["--data", str(tiny_data), "--steps", "2", "--batch-size", "2", "--eval-every", "1", "--log-every", "1",
-            "--no-progress", *_sets(TINY_OVERRIDES)]
+            "--no-progress", *_sets(tiny_overrides)]
     results = {}
     previous = None
     for stage in ("depth", "completion", "joint"):

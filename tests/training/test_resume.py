@@ -28,13 +28,11 @@ def _assert_same_tree(a, b, where=""):
 
 
 @pytest.fixture(scope="module")
-def runs(tiny_data, tmp_path_factory):
+def runs(tiny_data, tiny_overrides, tmp_path_factory):
     """Joint stage: one run of 4 steps, and a run of 2 steps resumed to 4 (3 batches per epoch:
     the resume lands mid-epoch and the run crosses an epoch boundary)."""
-    from conftest import TINY_OVERRIDES
-
     root = tmp_path_factory.mktemp("resume")
-    common = dict(stage="joint", data=str(tiny_data), overrides=TINY_OVERRIDES, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False)
+    common = dict(stage="joint", data=str(tiny_data), overrides=tiny_overrides, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False)
     full = train(TrainConfig(out=str(root / "full"), steps=4, **common))
     first = train(TrainConfig(out=str(root / "split"), steps=2, **common))
     after_first = load_checkpoint(root / "split" / "last.pt")
@@ -55,9 +53,7 @@ def test_two_plus_two_steps_equal_four(runs):
     assert any(not torch.equal(p, q) for p, q in zip(full.model.state_dict().values(), runs[2].model.state_dict().values()))
 
 
-def test_resume_starts_at_the_saved_step_with_the_saved_optimizer(runs, tiny_data):
-    from conftest import TINY_OVERRIDES
-
+def test_resume_starts_at_the_saved_step_with_the_saved_optimizer(runs, tiny_data, tiny_overrides):
     from pc_from_image.training.distributed import DistContext
     from pc_from_image.training.loop import _Run
 
@@ -65,7 +61,7 @@ def test_resume_starts_at_the_saved_step_with_the_saved_optimizer(runs, tiny_dat
     assert after_first["step"] == first.step == 2
     assert after_first["optimizer"]["state"][0]["step"] == 2
     # What a resumed run builds before its first step: the saved step, model and Adam state, exactly.
-    cfg = TrainConfig(stage="joint", data=str(tiny_data), out=str(root / "full"), overrides=TINY_OVERRIDES,
+    cfg = TrainConfig(stage="joint", data=str(tiny_data), out=str(root / "full"), overrides=tiny_overrides,
                       batch_size=2, seed=7, lr=1e-3, steps=9, resume=True, progress=False)
     run = _Run(cfg, DistContext(1, 0, 0, torch.device("cpu"), owns_group=False), None)
     run._build()
@@ -80,11 +76,9 @@ def test_resume_starts_at_the_saved_step_with_the_saved_optimizer(runs, tiny_dat
     assert [r["step"] for r in log if r["event"] == "train"] == [2, 4]  # log_every 20: the last step of each call
 
 
-def test_resume_refusals(runs, tiny_data, tmp_path):
-    from conftest import TINY_OVERRIDES
-
+def test_resume_refusals(runs, tiny_data, tiny_overrides, tmp_path):
     root = runs[0]
-    base = dict(data=str(tiny_data), overrides=TINY_OVERRIDES, batch_size=2, steps=5, progress=False)
+    base = dict(data=str(tiny_data), overrides=tiny_overrides, batch_size=2, steps=5, progress=False)
     with pytest.raises(ValueError, match="already holds a run"):
         train(TrainConfig(stage="joint", out=str(root / "full"), **base))
     with pytest.raises(CheckpointError, match=r"last\.pt: --resume was given but the run folder has no last\.pt"):
@@ -92,4 +86,4 @@ def test_resume_refusals(runs, tiny_data, tmp_path):
     with pytest.raises(CheckpointError, match=r"last\.pt: the run in this folder is stage 'joint', not 'depth'"):
         train(TrainConfig(stage="depth", out=str(root / "full"), resume=True, **base))
     with pytest.raises(CheckpointError, match=r"depth\.width \(0\.0625 vs 0\.125\)"):
-        train(TrainConfig(stage="joint", out=str(root / "full"), resume=True, **{**base, "overrides": {**TINY_OVERRIDES, "depth.width": 0.125}}))
+        train(TrainConfig(stage="joint", out=str(root / "full"), resume=True, **{**base, "overrides": {**tiny_overrides, "depth.width": 0.125}}))
