@@ -104,8 +104,10 @@ def _open(path: Path):
         raise ImageFileError(path, "not an image Pillow can read (unknown or damaged header)", _FIX_IMAGE) from None
     except Image.DecompressionBombError as exc:
         raise ImageFileError(path, f"too many pixels ({exc})", "downscale the photo first") from None
-    except OSError as exc:
-        raise ImageFileError(path, f"cannot be opened ({exc})", "check the file's permissions") from None
+    except PermissionError as exc:
+        raise ImageFileError(path, f"cannot be opened ({exc.strerror})", "check the file's permissions") from None
+    except (OSError, SyntaxError, ValueError) as exc:  # Pillow's readers raise these for a damaged header
+        raise _decode_error(path, exc) from None
 
 
 def probe_photo(path: str | os.PathLike[str]) -> PhotoInfo:
