@@ -10,7 +10,7 @@ from pc_from_image.cli.errors import fail
 
 
 def view(
-    cloud: Path = typer.Argument(..., help="Point cloud (.ply, .obj, .npz).", show_default=False),
+    cloud: Path = typer.Argument(..., metavar="CLOUD", help="Point cloud (.ply, .obj, .npz).", show_default=False),
     out: Path = typer.Option(..., "--out", "-o", help="PNG to write.", show_default=False),
     turntable: int = typer.Option(0, "--turntable", help="N > 0: N views orbiting the vertical axis instead of front/side/top."),
     size: int = typer.Option(256, "--size", help="Side of each panel in pixels."),

@@ -151,6 +151,8 @@ def render_panel(points: np.ndarray, colors: np.ndarray, R: np.ndarray, center: 
 def _label(panel: np.ndarray, text: str) -> None:
     import cv2
 
+    # A light halo under dark text keeps the label readable on dark insets too.
+    cv2.putText(panel, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (235, 235, 235), 3, cv2.LINE_AA)
     cv2.putText(panel, text, (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (60, 60, 60), 1, cv2.LINE_AA)
 
 
