@@ -44,7 +44,7 @@ def _check_out(out: Path) -> None:
 
 
 def reconstruct(
-    inputs: list[Path] = typer.Argument(..., metavar="INPUT...", help="Photos and/or folders of photos (searched recursively).", show_default=False),
+    inputs: list[Path] = typer.Argument(..., metavar="INPUT", help="Photos and/or folders of photos (searched recursively).", show_default=False),
     out: Path = typer.Option(..., "--out", "-o", help="Output folder (created).", show_default=False),
     mask: str = typer.Option(None, "--mask", help="Mask FILE for a single photo, or 'auto' (alpha channel, else GrabCut).", show_default=False),
     masks: Path = typer.Option(None, "--masks", help="Folder of masks: <name>.png or <name>_mask.png per photo.", show_default=False),
