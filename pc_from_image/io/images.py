@@ -29,6 +29,7 @@ as object (at most one pixel of growth).
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,7 +100,10 @@ def _open(path: Path):
     if path.is_dir():
         raise ImageFileError(path, "is a directory, not an image file", "give the path of an image")
     try:
-        return Image.open(path)
+        with warnings.catch_warnings():
+            # Huge photos are fine here: they are decoded at 1/8 (JPEG) and never converted to floats.
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            return Image.open(path)
     except UnidentifiedImageError:
         raise ImageFileError(path, "not an image Pillow can read (unknown or damaged header)", _FIX_IMAGE) from None
     except Image.DecompressionBombError as exc:
