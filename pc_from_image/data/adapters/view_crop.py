@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pc_from_image.geometry.camera import Intrinsics
-from pc_from_image.geometry.crop import INTERPOLATIONS, crop_and_resize, mask_bbox, square_crop_box
+from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN, INTERPOLATIONS, crop_and_resize, mask_bbox, square_crop_box
 
 
 @dataclass(frozen=True)
@@ -17,7 +17,7 @@ class CropConfig:
     """Square crop around the object's mask."""
 
     size: int = 128  # output side S in pixels
-    margin: float = 0.2  # free border on each side, as a fraction of the mask bbox's longer side
+    margin: float = DEFAULT_CROP_MARGIN  # free border on each side, as a fraction of the mask bbox's longer side
     interpolation: str | None = None  # image resampling; None = "area" when shrinking, "linear" when enlarging
 
     def __post_init__(self) -> None:
