@@ -13,7 +13,9 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m pc_from_image.demo --out demo_out
+	$(BIN)/pcfi reconstruct examples --out demo_out
+	$(BIN)/pcfi compare demo_out/chair.ply examples/gt/chair.ply
+	@echo "demo: clouds (.ply), depth maps (.depth.png, .depth_preview.png), previews (.preview.png) and sidecars (.json) are in demo_out/"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
@@ -22,6 +24,8 @@ bench: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[bench]'
 	$(BIN)/python bench/metrics.py
 	$(BIN)/python bench/encoding.py
+	$(BIN)/python bench/synth.py
+	$(BIN)/python bench/train.py
 
 clean-venv:
 	rm -rf $(VENV)

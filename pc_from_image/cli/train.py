@@ -38,7 +38,7 @@ def train(
     preload: str = typer.Option("memory", "--preload", help="memory | memmap | lazy."),
     device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
     amp: bool = typer.Option(False, "--amp/--no-amp", help="Mixed precision (fp16 on cuda, bf16 on cpu)."),
-    init_from: Path = typer.Option(None, "--init-from", help="Checkpoint of an earlier stage to start from."),
+    init_from: list[Path] = typer.Option(None, "--init-from", help="Checkpoint of an earlier stage to start from; repeat to combine stages trained apart (e.g. depth and completion)."),
     resume: bool = typer.Option(False, "--resume", help="Continue OUT/last.pt at its step."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar."),
 ) -> None:
@@ -70,7 +70,7 @@ def train(
             preload=preload,
             device=device,
             amp=amp,
-            init_from=str(init_from) if init_from else None,
+            init_from=(str(init_from[0]) if len(init_from) == 1 else [str(p) for p in init_from]) if init_from else None,
             resume=resume,
             progress=progress,
         ).validate()

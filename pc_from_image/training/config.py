@@ -49,7 +49,7 @@ class TrainConfig:
     preload: str = "memory"  # memory (decode all now) | memmap (decode once to DATA/cache) | lazy
     device: str = "auto"  # auto (cuda when present) | cpu | cuda
     amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
-    init_from: str | None = None  # checkpoint of a previous stage whose matching networks start this one
+    init_from: str | list[str] | None = None  # checkpoint(s) of earlier stages whose matching networks start this one (see loop.choose_init_sources)
     resume: bool = False  # continue OUT/last.pt at its step with its optimizer and RNG state
     progress: bool = True  # show the rich progress bar (rank 0 only)
 

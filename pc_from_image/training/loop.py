@@ -51,6 +51,7 @@ from pc_from_image.training.stages import (
     set_trainable,
     stage_loss,
     stage_weights,
+    trained_components,
 )
 
 LAST = "last.pt"
@@ -61,6 +62,23 @@ _PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 # Short names keep the progress line within a terminal; log.jsonl has the full names.
 _SHORT = {"total": "loss", "depth": "dep", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
           "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp"}
+
+
+def choose_init_sources(inits: list[tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]]) -> list[list[str]]:
+    """Which fitting sub-networks to load from each of several --init-from checkpoints, in order.
+
+    A later checkpoint replaces a sub-network only if its own stage trained it (a completion-stage
+    file also carries the depth network it was started from, untouched, or a random one), so
+    ``--init-from depth/best.pt --init-from completion/best.pt`` takes each network from the run
+    that trained it. A sub-network that no listed stage trained comes from the first file that fits.
+    """
+    chosen: dict[str, int] = {}
+    for i, (_path, ckpt, ok, _bad) in enumerate(inits):
+        trained = trained_components(ckpt["stage"])
+        for comp in ok:
+            if comp not in chosen or "" in trained or comp in trained:
+                chosen[comp] = i
+    return [[c for c in inits[i][2] if chosen.get(c) == i] for i in range(len(inits))]
 
 
 @dataclass
@@ -219,10 +237,11 @@ class _Run:
         self.kind = model_kind(cfg.stage)
         self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights)
         self.resumed = self._resume_checkpoint()
-        init = self._check_init_from(Path(cfg.init_from)) if cfg.init_from and self.resumed is None else None
+        paths = [cfg.init_from] if isinstance(cfg.init_from, str) else list(cfg.init_from or [])
+        inits = [self._check_init_from(Path(p)) for p in paths] if self.resumed is None else []
         seed_everything(cfg.seed)
         self.model = build_model(self.kind, self.model_cfg)
-        self.init_report: dict[str, Any] = {}
+        self.init_report: dict[str, Any] | list[dict[str, Any]] = {}
         if self.resumed is not None:
             path = self.out / LAST
             if self.resumed["stage"] != cfg.stage or self.resumed["model_kind"] != self.kind:
@@ -231,10 +250,16 @@ class _Run:
                 )
             check_model_config(self.resumed, self.model_cfg, path, "this run")
             load_state(self.model, self.resumed["model"], path)
-        elif init is not None:
-            path, ckpt, ok, bad = init
-            load_components(self.model, ckpt, ok, path)
-            self.init_report = {"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": ok, "fresh": sorted(bad)}
+        elif inits:
+            takes = choose_init_sources(inits)
+            loaded = {c for take in takes for c in take}
+            reports = []
+            for (path, ckpt, ok, bad), take in zip(inits, takes):
+                if take:
+                    load_components(self.model, ckpt, take, path)
+                fresh = sorted((set(bad) | set(ok)) - loaded)
+                reports.append({"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": take, "fresh": fresh})
+            self.init_report = reports[0] if len(reports) == 1 else reports
         self.model.to(self.device)
         self.params = set_trainable(self.model, cfg.stage)
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr)
@@ -429,8 +454,8 @@ class _Run:
             "init_from": self.init_report or None,
         })
         progress = _Progress(cfg.progress and ctx.is_main, cfg.steps, self.step, self.console)
-        if self.init_report:
-            progress.print(f"init_from {self.init_report['path']}: loaded {self.init_report['loaded']}, fresh {self.init_report['fresh']}")
+        for report in [self.init_report] if isinstance(self.init_report, dict) and self.init_report else self.init_report or []:
+            progress.print(f"init_from {report['path']}: loaded {report['loaded']}, fresh {report['fresh']}")
         stored = (self.resumed or {}).get("metrics") or {}
         train_metrics: dict[str, float] = dict(stored.get("train") or {})
         val_metrics: dict[str, float] | None = stored.get("val")

@@ -111,3 +111,23 @@ def test_amp_and_periodic_checkpoints(chain):
 
     assert last_saves("psgn") == [1, 2]  # the timer fired after step 1; the end writes step 2
     assert last_saves("depth") == [2]  # default 300 s: only the final write
+
+
+def test_init_from_twice_takes_each_network_from_the_stage_that_trained_it(chain, tiny_data, tiny_overrides, tmp_path):
+    """depth and completion trained apart (completion from scratch), then combined for the joint stage."""
+    root, _ = chain
+    base = ["--data", str(tiny_data), "--steps", "2", "--batch-size", "2", "--eval-every", "0", "--log-every", "1",
+            "--no-progress", *_sets(tiny_overrides)]
+    _train(["--stage", "completion", "--out", str(tmp_path / "solo"), *base])
+    _train(["--stage", "joint", "--out", str(tmp_path / "joint"), *base, "--steps", "1",
+            "--init-from", str(root / "depth" / "last.pt"), "--init-from", str(tmp_path / "solo" / "last.pt")])
+    log = [json.loads(line) for line in (tmp_path / "joint" / "log.jsonl").read_text().splitlines()]
+    first, second = log[0]["init_from"]
+    assert first["loaded"] == ["depth_net"] and second["loaded"] == ["completion"]
+    # Before its one step the joint model was exactly depth's depth_net + solo's completion:
+    # verify through the reported sources rather than the (already updated) weights.
+    assert first["stage"] == "depth" and second["stage"] == "completion"
+    depth = torch.load(root / "depth" / "last.pt", weights_only=True)["model"]
+    solo = torch.load(tmp_path / "solo" / "last.pt", weights_only=True)["model"]
+    # the solo completion run's depth_net is random, not the trained one: the rule must have skipped it
+    assert any(not torch.equal(solo[k], v) for k, v in depth.items() if k.startswith("depth_net.") and v.is_floating_point())
