@@ -631,9 +631,30 @@ def test_folder_masks_align_with_upright_photos(folder):
     bx0, by0, bx1, by1 = mask_bbox(ds.load_view(1)[1])
     assert x0 <= bx0 and y0 <= by0 and x0 + size >= bx1 and y0 + size >= by1
     assert float(item["K"][0]) == pytest.approx(float(item["K_full"][0]) * 128 / size)
-    # forcing the wrong reading of g's mask breaks the alignment
-    rgb, mask, _, _ = FolderDataset(folder, FolderConfig(mask_grid="displayed")).load_view(3)
-    assert ((np.abs(rgb.astype(int) - RED).max(axis=2) < 40) == mask).mean() < 0.95
+    # g's mask is in the stored grid: read as already upright (not turned like g) it misses the object
+    rgb = ds.load_view(3)[0]
+    with Image.open(folder / "g_mask.png") as raw:
+        unturned = np.asarray(raw) > 0
+    assert ((np.abs(rgb.astype(int) - RED).max(axis=2) < 40) == unturned).mean() < 0.95
+
+
+def test_folder_items_are_what_reconstruct_prepares(folder):
+    """FolderDataset delegates to inference.prepare: same pixels, mask, K; io.images mask rules."""
+    from pc_from_image.inference.prepare import FocalOptions, Preprocessing, prepare
+
+    pre = Preprocessing(32, (0.5, 0.4, 0.3), (0.2, 0.25, 0.3), margin=0.1)
+    ds = FolderDataset(folder, FolderConfig(preprocessing=pre, fov_deg=50.0))
+    for i in (0, 2, 5):  # JPEG + masks/, EXIF-rotated PNG, RGBA
+        item, entry = ds[i], ds.entries[i]
+        ref = prepare(entry.image, entry.mask, FocalOptions(fov_deg=50.0), pre)
+        assert np.array_equal(item["image"].numpy(), ref.image) and np.array_equal(item["mask"][0].numpy(), ref.mask)
+        assert np.array_equal(item["K"].numpy(), ref.K.as_vector().astype(np.float32))
+        assert tuple(item["crop_box"].tolist()) == ref.crop_box and item["focal_source"] == ref.focal.source
+    # the documented io.images rule for lossless mask files: grey > 0 is object (an anti-aliased edge counts)
+    m = np.asarray(Image.open(folder / "masks" / "a.png")).copy()
+    m[0, 0] = 64
+    save(Image.fromarray(m), folder / "masks" / "a.png")
+    assert ds.load_view(0)[1][0, 0]
 
 
 def test_folder_overrides_and_errors(folder, tmp_path):

@@ -6,12 +6,12 @@ Pairing, for a photo DIR/x.jpg (any of IMAGE_EXTENSIONS, searched recursively):
 `masks` folder and `*_mask.png` files are never photos themselves. Photos without any mask are
 an error listing them (FolderConfig.missing_mask = "error") or skipped with a warning ("skip").
 
-Orientation: the photo is turned upright by its EXIF orientation (ImageOps.exif_transpose). A
-mask file is turned the same way as its photo when it is in the photo's stored pixel grid;
-mask_grid = "auto" decides by size (a mask of the upright size is already upright; for
-orientations that keep the size it assumes the stored grid, i.e. the same turn as the photo),
-"stored" / "displayed" force either reading. Focal length: geometry.focal.resolve_focal with
-the config's overrides and the photo's EXIF, for the upright size.
+Everything after the pairing is `pcfi reconstruct`'s own code, so an item is exactly what the
+reconstruction feeds the network: ``inference.prepare.prepare`` (EXIF orientation, the mask
+rules of ``io.images`` — alpha > 127, lossless grey > 0, JPEG grey > 127 — the mask's grid
+decided by size as ``io.images.mask_from_file`` documents, the focal length by
+``geometry.focal.resolve_focal`` with the config's overrides and the photo's EXIF, the square
+crop with its margin, the resize and the normalisation).
 """
 
 from __future__ import annotations
@@ -24,35 +24,27 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from pc_from_image.data.adapters.images import (
-    alpha_mask,
-    apply_orientation,
-    mask_from_image,
-    open_photo,
-    orientation_of,
-    rgb_array,
-)
-from pc_from_image.data.adapters.view_crop import CropConfig, crop_to_mask, view_tensors
 from pc_from_image.geometry.camera import Intrinsics
-from pc_from_image.geometry.focal import resolve_focal
+from pc_from_image.inference.prepare import FocalOptions, Preprocessing, prepare
+from pc_from_image.io.images import ImageFileError, load_upright, mask_from_file, photo_alpha_mask, probe_photo, rgb_array
 
 IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 MASK_DIR = "masks"
 MASK_SUFFIX = "_mask"
 MISSING_MASK_RULES = ("error", "skip")
-MASK_GRIDS = ("auto", "stored", "displayed")
+
+
+def _unit_preprocessing() -> Preprocessing:
+    return Preprocessing(128, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
 
 
 @dataclass(frozen=True)
 class FolderConfig:
     """How a folder of photos becomes items."""
 
-    crop: CropConfig = field(default_factory=CropConfig)  # square crop around the mask, resized to S
+    preprocessing: Preprocessing = field(default_factory=_unit_preprocessing)  # S, mean / std, crop margin (mean 0, std 1: images in [0, 1])
     recursive: bool = True  # search sub-folders too
     missing_mask: str = "error"  # photos without a mask: "error" (listing them) or "skip" (with a warning)
-    mask_threshold: int = 127  # mask-file pixel is object if its grey value > threshold
-    alpha_threshold: int = 127  # alpha-channel pixel is object if alpha > threshold
-    mask_grid: str = "auto"  # mask files in the photo's "stored" or "displayed" (upright) grid, or "auto" by size
     focal_px: float | None = None  # focal length in pixels of the upright photo, for every photo
     focal_mm: float | None = None  # focal length in mm (with sensor_mm), for every photo
     sensor_mm: float | None = None  # sensor extent along the upright photo's width, mm
@@ -61,13 +53,13 @@ class FolderConfig:
     def __post_init__(self) -> None:
         if self.missing_mask not in MISSING_MASK_RULES:
             raise ValueError(f"missing_mask must be one of {MISSING_MASK_RULES}, got {self.missing_mask!r}")
-        if self.mask_grid not in MASK_GRIDS:
-            raise ValueError(f"mask_grid must be one of {MASK_GRIDS}, got {self.mask_grid!r}")
-        for name in ("mask_threshold", "alpha_threshold"):
-            if not 0 <= getattr(self, name) < 255:
-                raise ValueError(f"{name} must be in 0..254, got {getattr(self, name)}")
-        if (self.focal_mm is None) != (self.sensor_mm is None):
-            raise ValueError("focal_mm and sensor_mm must be given together")
+        if not isinstance(self.preprocessing, Preprocessing):
+            raise ValueError(f"preprocessing must be an inference.prepare.Preprocessing, got {type(self.preprocessing).__name__}")
+        self.focal().validate()
+
+    def focal(self) -> FocalOptions:
+        """The focal options `prepare` gets (the same for every photo)."""
+        return FocalOptions(self.focal_px, self.focal_mm, self.sensor_mm, self.fov_deg)
 
 
 @dataclass(frozen=True)
@@ -101,23 +93,22 @@ def mask_file_for(photo: Path) -> Path | None:
     return None
 
 
-def _has_alpha_mask(photo: Path, threshold: int) -> bool:
-    from PIL import Image, UnidentifiedImageError
-
+def _has_alpha_mask(photo: Path) -> bool:
     try:
-        with Image.open(photo) as im:
-            return alpha_mask(im, threshold) is not None
-    except (UnidentifiedImageError, OSError):
+        info = probe_photo(photo)
+        return info.may_have_alpha and photo_alpha_mask(load_upright(info, 1).image) is not None
+    except ImageFileError:
         return False
 
 
 class FolderDataset(Dataset):
-    """Unlabeled items of a folder of photos + masks.
+    """Unlabeled items of a folder of photos + masks (module docstring).
 
-    Item: image (3, S, S) float32 in [0, 1], mask (1, S, S) bool, K (4,) float32 of the crop,
-    crop_box (3,) int64 (x0, y0, size) in the upright photo, K_full (4,) float32 and image_size
-    (2,) int64 (W, H) of the upright photo, focal_px (float), focal_source (str, see
-    geometry.focal.SOURCES), path (str, relative to root), index (int64).
+    Item: image (3, S, S) float32 normalised with the config's mean / std ([0, 1] by default),
+    mask (1, S, S) bool, K (4,) float32 of the crop, crop_box (3,) int64 (x0, y0, size) in the
+    upright photo, K_full (4,) float32 and image_size (2,) int64 (W, H) of the upright photo,
+    focal_px (float), focal_source (str, see geometry.focal.SOURCES), path (str, relative to
+    root), index (int64). Unusable photos and masks raise io.images.ImageFileError (a ValueError).
     """
 
     def __init__(self, root: str | Path, config: FolderConfig | None = None) -> None:
@@ -129,7 +120,7 @@ class FolderDataset(Dataset):
             mask = mask_file_for(photo)
             if mask is not None:
                 entries.append(FolderEntry(photo, mask))
-            elif _has_alpha_mask(photo, self.config.alpha_threshold):
+            elif _has_alpha_mask(photo):
                 entries.append(FolderEntry(photo, None))
             else:
                 unmasked.append(photo)
@@ -152,53 +143,36 @@ class FolderDataset(Dataset):
         return len(self.entries)
 
     def load_view(self, index: int) -> tuple[np.ndarray, np.ndarray, Intrinsics, str]:
-        """Upright rgb (H, W, 3) uint8, mask (H, W) bool, K of the upright photo, focal source."""
-        from PIL import Image
-
-        cfg = self.config
+        """Full-size upright rgb (H, W, 3) uint8, mask (H, W) bool, K of the upright photo, focal source
+        (the io.images readers prepare uses, before its crop)."""
         entry = self.entries[index]
-        photo = open_photo(entry.image, apply_exif=True)
-        w, h = photo.image.size
+        info = probe_photo(entry.image)
+        up = load_upright(info, 1)
         if entry.mask is None:
-            mask = alpha_mask(photo.image, cfg.alpha_threshold)
+            mask = photo_alpha_mask(up.image)
             if mask is None:
-                raise ValueError(f"{entry.image}: alpha channel is fully opaque")
+                raise ImageFileError(entry.image, "alpha channel is fully opaque (no mask)", "give a mask file")
         else:
-            with Image.open(entry.mask) as m:
-                m.load()
-                own = apply_orientation(m, orientation_of(m)) if orientation_of(m) != 1 else m.copy()
-            grid = cfg.mask_grid
-            if grid == "auto":
-                grid = "displayed" if own.size == (w, h) and own.size != photo.stored_size else "stored"
-            mask_img = apply_orientation(own, photo.orientation) if grid == "stored" and photo.orientation != 1 else own
-            if mask_img.size != (w, h):
-                raise ValueError(
-                    f"{entry.mask}: mask is {mask_img.size[0]}x{mask_img.size[1]} but the upright photo "
-                    f"{entry.image.name} is {w}x{h} (mask_grid={cfg.mask_grid!r})"
-                )
-            mask = mask_from_image(mask_img, cfg.mask_threshold)
-        focal = resolve_focal(
-            w, h, focal_px=cfg.focal_px, focal_mm=cfg.focal_mm, sensor_mm=cfg.sensor_mm, fov_deg=cfg.fov_deg, exif=photo.exif
-        )
-        return rgb_array(photo.image), mask, Intrinsics.from_focal(focal.focal_px, w, h), focal.source
+            mask = mask_from_file(entry.mask, info)
+        w, h = info.size
+        focal = self.config.focal().resolve(w, h, info.exif)
+        return rgb_array(up.image), mask, Intrinsics.from_focal(focal.focal_px, w, h), focal.source
 
     def __getitem__(self, index: int) -> dict:
         if not -len(self) <= index < len(self):
             raise IndexError(f"index {index} out of range for {len(self)} items")
         i = int(index) % len(self)
-        rgb, mask, K, source = self.load_view(i)
-        if not mask.any():
-            raise ValueError(f"{self.entries[i].mask or self.entries[i].image}: mask is empty")
-        view = crop_to_mask(rgb, mask, K, self.config.crop)
-        item = view_tensors(view)
-        item.update(
-            {
-                "K_full": torch.from_numpy(K.as_vector().astype(np.float32)),
-                "image_size": torch.tensor([K.width, K.height], dtype=torch.int64),
-                "focal_px": float(K.fx),
-                "focal_source": source,
-                "path": self.entries[i].image.relative_to(self.root).as_posix(),
-                "index": torch.tensor(i, dtype=torch.int64),
-            }
-        )
-        return item
+        entry = self.entries[i]
+        p = prepare(entry.image, entry.mask, self.config.focal(), self.config.preprocessing)
+        return {
+            "image": torch.from_numpy(p.image),
+            "mask": torch.from_numpy(p.mask.copy())[None],
+            "K": torch.from_numpy(p.K.as_vector().astype(np.float32)),
+            "crop_box": torch.tensor(p.crop_box, dtype=torch.int64),
+            "K_full": torch.from_numpy(p.K_full.as_vector().astype(np.float32)),
+            "image_size": torch.tensor([p.K_full.width, p.K_full.height], dtype=torch.int64),
+            "focal_px": float(p.focal.focal_px),
+            "focal_source": p.focal.source,
+            "path": entry.image.relative_to(self.root).as_posix(),
+            "index": torch.tensor(i, dtype=torch.int64),
+        }
