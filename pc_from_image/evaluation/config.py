@@ -1,0 +1,66 @@
+"""Typed configuration of one evaluation (`pcfi evaluate`); imports no torch.
+
+Every CLI option is one field. ``validate`` checks values only; files are checked when the
+evaluation opens them (evaluation.sources, training.checkpoint).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@dataclass
+class EvalConfig:
+    """One evaluation: which checkpoints, on which data, measured how."""
+
+    weights: tuple[str, ...] = ()  # checkpoint files (pcfi train), one table row each, in this order
+    data: str = ""  # "DIR" (a `pcfi synth` data set) or "pix3d:ROOT" (Pix3D chair subset)
+    split: str = "test"  # split to evaluate: train | val | test (Pix3D: train | test)
+    protocol: str = "object"  # normalisation protocol of the metrics (metrics.normalize): object | pix3d | none
+    limit: int = 0  # evaluate this many evenly spaced views of the split; 0 = all
+    batch_size: int = 8  # views per forward pass
+    device: str = "auto"  # auto (cuda when present) | cpu | cuda
+    seed: int = 0  # torch seed and the seed of the EMD resampling (metrics.report.resample)
+    gt_points: int = 0  # ground-truth points per view for CD / F-score / IoU; 0 = all stored (16384 for synth)
+    fscore_tau: float = 0.01  # F-score threshold in the protocol's unit (0.01 = 1 %)
+    emd_points: int = 1024  # points per cloud for the exact EMD (each cloud resampled to this, seeded)
+    iou_resolution: int = 32  # voxels per axis of the GAL IoU grid (paper: 32)
+    workers: int = 0  # threads computing per-view metrics next to the forward passes; 0 = one per CPU core
+    categories: tuple[str, ...] = field(default_factory=tuple)  # categories to keep (synth only); empty = all
+
+    def validate(self) -> "EvalConfig":
+        """Check every field; returns self. ValueError names the field and the value."""
+        if not self.weights:
+            raise ValueError("weights: give at least one checkpoint (--weights FILE)")
+        if not self.data:
+            raise ValueError("data: a data set is required (--data DIR or --data pix3d:ROOT)")
+        from pc_from_image.metrics.normalize import PROTOCOLS  # the metrics package imports torch
+
+        if self.protocol not in PROTOCOLS:
+            raise ValueError(f"protocol must be one of {tuple(PROTOCOLS)}, got {self.protocol!r}")
+        if self.device not in DEVICES:
+            raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
+        for name in ("batch_size", "emd_points", "iou_resolution"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("limit", "gt_points", "workers"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        if not (isinstance(self.fscore_tau, (int, float)) and math.isfinite(self.fscore_tau) and self.fscore_tau > 0):
+            raise ValueError(f"fscore_tau must be a positive distance, got {self.fscore_tau!r}")
+        self.weights = tuple(str(w) for w in self.weights)
+        self.categories = tuple(self.categories)
+        return self
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready dict of every field."""
+        d = dataclasses.asdict(self)
+        d["weights"] = list(self.weights)
+        d["categories"] = list(self.categories)
+        return d

@@ -1,0 +1,76 @@
+"""Tiny data and random-init checkpoints for the evaluation tests (also used by tests/cli/test_evaluate.py).
+
+Data: the procedural shape set through data.synth.synthesize, 1 object of each of 2 categories,
+3 views, 32 x 32, every object in the test split. Checkpoints: a network of a few ten thousand
+parameters on 32 x 32 crops predicting 64 points, written by training.checkpoint.save_checkpoint.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+TINY_OVERRIDES = {
+    "depth.input_size": 32,
+    "depth.width": 0.0625,
+    "depth.center_hidden": 8,
+    "completion.grid_k": 16,
+    "completion.width": 0.0625,
+    "completion.num_keypoints": 16,
+    "completion.num_points": 64,
+    "completion.folding_hidden": [16, 16],
+    "pcn.width": 0.0625,
+    "pcn.max_input_points": 64,
+    "psgn.width": 0.0625,
+    "psgn.deconv_grid": 4,
+    "psgn.num_points": 64,
+}
+CATEGORIES = ("chair", "table")
+VIEWS = 3
+
+
+def make_eval_data(root: Path, size: int = 32) -> Path:
+    """1 chair + 1 table, VIEWS views each, all in the test split."""
+    from pc_from_image.data.config import SplitConfig, SynthConfig
+    from pc_from_image.data.synth import synthesize
+
+    base = SynthConfig()
+    cfg = SynthConfig(
+        seed=0,
+        size=size,
+        objects_per_category=1,
+        categories=CATEGORIES,
+        camera=dataclasses.replace(base.camera, views=VIEWS),
+        split=SplitConfig(train=0.0, val=0.0, rule="sorted"),
+    )
+    synthesize(root, cfg)
+    return root
+
+
+def make_eval_checkpoint(path: Path, stage: str = "joint", seed: int = 0) -> Path:
+    """A random-init checkpoint of the network `pcfi train --stage STAGE` would train (tiny config)."""
+    import torch
+
+    from pc_from_image.training.checkpoint import build_model, save_checkpoint
+    from pc_from_image.training.config import TrainConfig
+    from pc_from_image.training.stages import model_config_for, model_kind
+
+    train_cfg = TrainConfig(stage=stage, data="unused", out="unused", overrides=dict(TINY_OVERRIDES))
+    model_cfg = model_config_for(train_cfg)
+    torch.manual_seed(seed)
+    kind = model_kind(stage)
+    model = build_model(kind, model_cfg)
+    payload = {
+        "model_kind": kind,
+        "stage": stage,
+        "config": {"model": model_cfg.to_dict(), "train": train_cfg.to_dict()},
+        "preprocessing": model_cfg.preprocessing(),
+        "model": model.state_dict(),
+        "optimizer": {},
+        "scaler": None,
+        "step": 7,
+        "rng": {},
+        "metrics": {},
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return save_checkpoint(path, payload)
