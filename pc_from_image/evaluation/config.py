@@ -31,6 +31,7 @@ class EvalConfig:
     iou_resolution: int = 32  # voxels per axis of the GAL IoU grid (paper: 32)
     workers: int = 0  # threads computing per-view metrics next to the forward passes; 0 = one per CPU core
     categories: tuple[str, ...] = field(default_factory=tuple)  # categories to keep (synth only); empty = all
+    pix3d_train_count: int = 3000  # Pix3D: the first this many chair records (JSON order) are train, the rest test (paper)
 
     def validate(self) -> "EvalConfig":
         """Check every field; returns self. ValueError names the field and the value."""
@@ -48,7 +49,7 @@ class EvalConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        for name in ("limit", "gt_points", "workers"):
+        for name in ("limit", "gt_points", "workers", "pix3d_train_count"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise ValueError(f"{name} must be an integer >= 0, got {value!r}")

@@ -91,7 +91,7 @@ def evaluate(
     """Evaluate every checkpoint in ``weights`` on ``split`` of ``data`` ("DIR" or "pix3d:ROOT").
 
     limit: evaluate that many evenly spaced views (None / 0 = all). options: the other EvalConfig
-    fields (gt_points, fscore_tau, emd_points, iou_resolution, workers, categories) plus
+    fields (gt_points, fscore_tau, emd_points, iou_resolution, workers, categories, pix3d_train_count) plus
     ``progress`` (bool, rich bar on stderr) and ``console`` (a rich Console for it).
     Raises CheckpointError / FileNotFoundError / ValueError naming the bad file or value.
     """
@@ -130,7 +130,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     def source_for(input_size: int) -> ViewSource:
         key = input_size if spec.kind == "pix3d" else 0  # Pix3D photos are cropped at the model's size
         if key not in sources:
-            sources[key] = open_source(spec, cfg.split, input_size, cfg.gt_points, cfg.categories)
+            sources[key] = open_source(spec, cfg.split, input_size, cfg.gt_points, cfg.categories, cfg.pix3d_train_count)
         return sources[key]
 
     first = source_for(models[0][0].config.depth.input_size)

@@ -50,15 +50,17 @@ class ViewSource:
     info: dict[str, Any]  # what the report header says about the data set
 
 
-def open_source(spec: DataSpec, split: str, input_size: int, gt_points: int = 0, categories: tuple[str, ...] = ()) -> ViewSource:
-    """Open ``split`` of the data set; gt_points 0 = every stored GT point. input_size is the crop side
-    Pix3D photos are cut to (synth views are resized by TrainingSamples). Raises FileNotFoundError /
-    ValueError naming the data set on any problem."""
+def open_source(
+    spec: DataSpec, split: str, input_size: int, gt_points: int = 0, categories: tuple[str, ...] = (), pix3d_train_count: int = 3000
+) -> ViewSource:
+    """Open ``split`` of the data set; gt_points 0 = every stored GT point (Pix3D: 16384 sampled).
+    input_size is the crop side Pix3D photos are cut to (synth views are resized by
+    TrainingSamples). Raises FileNotFoundError / ValueError naming the data set on any problem."""
     if spec.kind == "synth":
         return _open_synth(spec.root, split, gt_points, categories)
     if categories and tuple(categories) != (PIX3D_CATEGORY,):
         raise ValueError(f"{spec.root}: Pix3D is evaluated on its {PIX3D_CATEGORY!r} subset only, got categories {list(categories)}")
-    return _open_pix3d(spec.root, split, input_size, gt_points)
+    return _open_pix3d(spec.root, split, input_size, gt_points, pix3d_train_count)
 
 
 def _open_synth(root: Path, split: str, gt_points: int, categories: tuple[str, ...]) -> ViewSource:
@@ -97,7 +99,7 @@ def _open_synth(root: Path, split: str, gt_points: int, categories: tuple[str, .
     return ViewSource(ds, names, cats, list(ds.category_names), info)
 
 
-def _open_pix3d(root: Path, split: str, input_size: int, gt_points: int) -> ViewSource:
+def _open_pix3d(root: Path, split: str, input_size: int, gt_points: int, train_count: int) -> ViewSource:
     from pc_from_image.data.adapters.pix3d import Pix3DConfig, Pix3DDataset
     from pc_from_image.data.adapters.view_crop import CropConfig
 
@@ -105,10 +107,10 @@ def _open_pix3d(root: Path, split: str, input_size: int, gt_points: int) -> View
         raise ValueError(f"{root}: Pix3D has the splits {PIX3D_SPLITS} (paper: first 3000 chairs train, the rest test), got {split!r}")
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such Pix3D folder; give the folder holding pix3d.json")
-    cfg = Pix3DConfig(crop=CropConfig(size=int(input_size)), n_points=gt_points or 16384)
+    cfg = Pix3DConfig(train_count=train_count, crop=CropConfig(size=int(input_size)), n_points=gt_points or 16384)
     ds = Pix3DDataset(root, split, PIX3D_CATEGORY, cfg)  # its errors name pix3d.json / the missing files
     if len(ds) == 0:
-        raise ValueError(f"{root}: Pix3D split {split!r} holds no {PIX3D_CATEGORY} records")
+        raise ValueError(f"{root}: Pix3D split {split!r} holds no {PIX3D_CATEGORY} records (the first {train_count} are train)")
     names = [str(rec["img"]) for rec in ds.records]
     info = {
         "kind": "pix3d",

@@ -11,8 +11,9 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from evaluation_helpers import make_eval_checkpoint, make_eval_data  # noqa: E402
 
-FAST = {"gt_points": 2048, "workers": 2}
-"""2048 GT points instead of all 16384: the per-view metrics cost ~4x less; the code path is the same."""
+FAST = {"gt_points": 2048, "emd_points": 256, "workers": 2}
+"""2048 GT points instead of all 16384 and EMD on 256 points instead of 1024: the tiny network's 64
+points resampled to 1024 make a degenerate assignment problem (0.5 s a view); the code path is the same."""
 
 
 @pytest.fixture(scope="session")
