@@ -12,6 +12,7 @@ import typer
 from pc_from_image import __version__
 from pc_from_image.cli import compare as compare_cmd
 from pc_from_image.cli import evaluate as evaluate_cmd
+from pc_from_image.cli import finetune as finetune_cmd
 from pc_from_image.cli import reconstruct as reconstruct_cmd
 from pc_from_image.cli import render as render_cmd
 from pc_from_image.cli import synth as synth_cmd
@@ -46,6 +47,7 @@ app.command("compare")(compare_cmd.compare)
 app.command("synth")(synth_cmd.synth)
 app.command("render")(render_cmd.render)
 app.command("train")(train_cmd.train)
+app.command("finetune")(finetune_cmd.finetune)
 app.command("reconstruct")(reconstruct_cmd.reconstruct)
 app.command("view")(view_cmd.view)
 app.command("evaluate")(evaluate_cmd.evaluate)

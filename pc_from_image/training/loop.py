@@ -26,6 +26,7 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, DistributedSampler, Subset
 
+from pc_from_image.config import ModelConfig
 from pc_from_image.io.atomic import atomic_write_text
 from pc_from_image.losses.joint import LossWeights
 from pc_from_image.training.checkpoint import (
@@ -231,12 +232,23 @@ class _Run:
             raise ValueError(f"{self.out} already holds a run ({LAST}); pass --resume to continue it or choose another --out")
         return None
 
+    def _model_config(self) -> ModelConfig:
+        """The network to build (a subclass may take it from a checkpoint; self.resumed is set)."""
+        return model_config_for(self.cfg)
+
+    def _set_mode(self, training: bool) -> None:
+        set_mode(self.model, self.cfg.stage, training=training)
+
+    def _validate_at_start(self) -> bool:
+        """Whether a new run scores its starting weights on the val items before the first step."""
+        return False
+
     def _build(self) -> None:
         cfg = self.cfg
-        self.model_cfg = model_config_for(cfg)
+        self.resumed = self._resume_checkpoint()
+        self.model_cfg = self._model_config()
         self.kind = model_kind(cfg.stage)
         self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights)
-        self.resumed = self._resume_checkpoint()
         paths = [cfg.init_from] if isinstance(cfg.init_from, str) else list(cfg.init_from or [])
         inits = [self._check_init_from(Path(p)) for p in paths] if self.resumed is None else []
         seed_everything(cfg.seed)
@@ -369,7 +381,7 @@ class _Run:
         if self.val_count == 0:
             return None
         cfg = self.cfg
-        set_mode(self.model, cfg.stage, training=False)
+        self._set_mode(False)
         sums: dict[str, float] = {}
         n = 0
         if len(self.val_set):
@@ -406,7 +418,7 @@ class _Run:
         lr = learning_rate(cfg, self.step)
         for group in self.optimizer.param_groups:
             group["lr"] = lr
-        set_mode(self.model, cfg.stage, training=True)
+        self._set_mode(True)
         with autocast(self.device, self.use_amp):
             outputs = self.ddp(batch)
         total, parts = stage_loss(as_float32(outputs), batch, self.weights)
@@ -464,6 +476,8 @@ class _Run:
         window_time = 0.0
         last_eval = self.step if self.resumed is not None else -1
         last_save = time.monotonic()
+        if self.resumed is None and self._validate_at_start():
+            val_metrics = self._validate(train_metrics)
         try:
             while self.step < cfg.steps:
                 epoch, done = divmod(self.step, self.batches_per_epoch)

@@ -7,6 +7,8 @@
     joint       DepthIntermediationNet  everything    image, mask, K -> everything              all of the above + L_d + L_p
     pcn         ... completion_kind=pcn completion    as completion (PointNet, no grid)          Chamfer, key-point Chamfer
     psgn        PSGN                    everything    image, mask -> points                     Chamfer
+    finetune    DepthIntermediationNet  everything    as joint, on unlabeled photos             L_d + L_p only (no ground truth;
+                                                                                                training/finetune.py)
 
 The grid targets (delta, confidence) are dropped whenever the completion is the PCN one: it has
 no grid. Frozen parts get ``requires_grad = False`` so DistributedDataParallel only synchronises
@@ -27,6 +29,7 @@ from pc_from_image.losses.joint import LossWeights, joint_loss
 from pc_from_image.training.config import TrainConfig, apply_overrides
 
 _GRID_TERMS = ("delta", "confidence")
+_GT_TERMS = ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")  # need ground truth
 
 
 def model_kind(stage: str) -> str:
@@ -60,6 +63,9 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
     elif stage == "psgn":
         w = LossWeights(**{f.name: 0.0 for f in dataclasses.fields(LossWeights) if f.name != "confidence_sigma"})
         w.chamfer = 1.0
+    elif stage == "finetune":
+        w = LossWeights(**{f.name: 0.0 for f in dataclasses.fields(LossWeights) if f.name != "confidence_sigma"})
+        w.partial_to_full = w.projection = 1.0
     else:
         raise ValueError(f"unknown stage {stage!r}")
     if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "pcn":
@@ -72,6 +78,11 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
         raise ValueError("the PCN completion has no grid: loss weights delta and confidence must be 0")
     if stage == "depth" and any(getattr(w, n) for n in ("chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection")):
         raise ValueError("stage depth runs the depth network only: it supports the depth and center loss weights")
+    if stage == "finetune":
+        if any(getattr(w, n) for n in _GT_TERMS):
+            raise ValueError("stage finetune has no ground truth: it supports the partial_to_full and projection loss weights only")
+        if not (w.partial_to_full or w.projection):
+            raise ValueError("stage finetune: loss weights partial_to_full and projection are both 0; nothing to minimise")
     if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "center", "partial_to_full")):
         raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, center and partial_to_full must be 0")
     return w
@@ -106,8 +117,8 @@ def stage_loss(
 
 
 def score_name(stage: str) -> str:
-    """The validation number that picks best.pt (lower is better)."""
-    return "total" if stage == "depth" else "chamfer"
+    """The validation number that picks best.pt (lower is better); finetune has no GT: its own loss."""
+    return "total" if stage in ("depth", "finetune") else "chamfer"
 
 
 def set_trainable(model: nn.Module, stage: str) -> list[nn.Parameter]:

@@ -1,0 +1,101 @@
+"""`pcfi finetune --data KIND:PATH --weights W --out RUN`: self-supervised adaptation (docs/finetune.md).
+
+Thin: every option is one field of training.finetune.FinetuneConfig.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pc_from_image.cli.errors import fail
+
+
+def _weights(items: list[str]) -> dict:
+    """--weight partial_to_full=1,projection=0.5 (and/or repeated) -> {name: value}."""
+    from pc_from_image.training.config import parse_assignments
+
+    return parse_assignments([part for item in items for part in item.split(",") if part.strip()], "--weight")
+
+
+def finetune(
+    data: str = typer.Option(..., "--data", metavar="KIND:PATH", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks) or synth:DIR.", show_default=False),
+    weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (not needed with --resume).", show_default=False),
+    out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
+    steps: int = typer.Option(200, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),
+    batch_size: int = typer.Option(4, "--batch-size", help="Images per step per process."),
+    lr: float = typer.Option(1e-5, "--lr", help="Adam learning rate."),
+    lr_schedule: str = typer.Option("constant", "--lr-schedule", help="constant | cosine (to 0 at --steps)."),
+    warmup_steps: int = typer.Option(0, "--warmup-steps", help="Linear learning-rate warm-up steps."),
+    grad_clip: float = typer.Option(0.0, "--grad-clip", help="Clip the gradient norm to this; 0 = off."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the data order."),
+    loss_weights: list[str] = typer.Option(None, "--weight", metavar="NAME=VALUE", help="partial_to_full=VALUE,projection=VALUE (default 1 each; repeatable)."),
+    freeze_bn: bool = typer.Option(True, "--freeze-bn/--update-bn", help="Keep BatchNorm running statistics (default) or update them."),
+    val_fraction: float = typer.Option(0.1, "--val-fraction", help="Held-out share of the images that picks best.pt; 0 = none."),
+    eval_every: int = typer.Option(50, "--eval-every", help="Score the held-out images every this many steps (and at start and end)."),
+    log_every: int = typer.Option(10, "--log-every", help="Training record in log.jsonl every this many steps."),
+    checkpoint_every_s: float = typer.Option(300.0, "--checkpoint-every-s", help="Seconds between periodic last.pt writes."),
+    num_workers: int = typer.Option(0, "--num-workers", help="DataLoader worker processes."),
+    device: str = typer.Option("auto", "--device", help="auto | cpu | cuda."),
+    amp: bool = typer.Option(False, "--amp/--no-amp", help="Mixed precision (fp16 on cuda, bf16 on cpu)."),
+    resume: bool = typer.Option(False, "--resume", help="Continue OUT/last.pt at its step."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar."),
+    focal_px: float = typer.Option(None, "--focal-px", help="folder: focal length in pixels of every (upright) photo.", show_default=False),
+    focal_mm: float = typer.Option(None, "--focal-mm", help="folder: focal length in mm (needs --sensor-mm).", show_default=False),
+    sensor_mm: float = typer.Option(None, "--sensor-mm", help="folder: sensor width in mm along the upright photo's width.", show_default=False),
+    fov: float = typer.Option(None, "--fov", help="folder: horizontal field of view in degrees (when EXIF has no focal length).", show_default=False),
+    pix3d_category: str = typer.Option("chair", "--pix3d-category", help="pix3d: category whose train records are used."),
+    pix3d_train_count: int = typer.Option(3000, "--pix3d-train-count", help="pix3d: the first N records of the category are train."),
+) -> None:
+    """Fine-tune a trained model on unlabeled photos + masks with L_d and L_p (no 3D ground truth)."""
+    from pc_from_image.training.finetune import FinetuneConfig
+
+    try:
+        cfg = FinetuneConfig(
+            data=data,
+            weights=str(weights) if weights else None,
+            out=str(out),
+            steps=steps,
+            batch_size=batch_size,
+            lr=lr,
+            lr_schedule=lr_schedule,
+            warmup_steps=warmup_steps,
+            grad_clip=grad_clip,
+            seed=seed,
+            loss_weights=_weights(loss_weights or []),
+            freeze_bn=freeze_bn,
+            val_fraction=val_fraction,
+            eval_every=eval_every,
+            log_every=log_every,
+            checkpoint_every_s=checkpoint_every_s,
+            num_workers=num_workers,
+            device=device,
+            amp=amp,
+            resume=resume,
+            progress=progress,
+            focal_px=focal_px,
+            focal_mm=focal_mm,
+            sensor_mm=sensor_mm,
+            fov_deg=fov,
+            pix3d_category=pix3d_category,
+            pix3d_train_count=pix3d_train_count,
+        ).validate()
+    except ValueError as exc:
+        raise fail(" ".join(str(exc).split())) from None
+
+    from rich.console import Console
+
+    from pc_from_image.training.finetune import finetune as run_finetune
+
+    console = Console(stderr=True)
+    try:
+        result = run_finetune(cfg, console=console)
+    except (ValueError, FileNotFoundError) as exc:
+        raise fail(" ".join(str(exc).split())) from None
+    best = result.metrics.get("best") or {}
+    line = f"finetune: step {result.step} -> {out / 'last.pt'}"
+    if best.get("score") is not None:
+        line += f"; best held-out self-supervised loss {best['score']:.5g} at step {best['step']} ({out / 'best.pt'})"
+    if result.is_main:
+        console.print(line)

@@ -1,0 +1,367 @@
+"""`pcfi finetune`: self-supervised adaptation of a trained model to unlabeled photos (docs/finetune.md).
+
+The paper (§4, "Training Details", last paragraph) fine-tunes on real data without 3D ground
+truth with the 3D-2D refinement terms alone: L_d (eq. 2, every predicted partial point to its
+nearest predicted full point) and L_p (eq. 3, full-cloud points projected outside the
+silhouette). Both need only the photo, its mask and its camera, so an item here has exactly
+those, plus the silhouette's distance transform that L_p samples: no depth, no points.
+
+A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
+and its preprocessing come from the starting checkpoint (``weights``), every parameter trains
+(depth network + completion, end to end through the back-projection and the BPS gather),
+BatchNorm layers keep the checkpoint's running statistics by default (``freeze_bn``), and
+``best.pt`` is the step with the lowest self-supervised loss on a held-out slice of the
+unlabeled images (the starting weights are scored too, at step 0). last.pt, log.jsonl,
+config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
+checkpoints of stage "finetune" that `pcfi reconstruct` and `pcfi evaluate` load.
+
+Data sources (``FinetuneConfig.data`` = KIND:PATH):
+    folder:DIR   photos + masks, paired as data.adapters.folder documents, each one made into the
+                 network input by inference.prepare, i.e. exactly what `pcfi reconstruct` feeds
+                 the network (EXIF orientation, io.images mask rules, focal length from the
+                 options / EXIF / default, crop margin, resize, normalisation)
+    pix3d:ROOT   the train split (first ``pix3d_train_count`` records of ``pix3d_category``) of a
+                 Pix3D tree: photo, mask and K (focal_length, 32 mm sensor) only, cropped as
+                 Pix3DDataset crops (the framing `pcfi evaluate` scores on); the models are not read
+    synth:DIR    the train split of a `pcfi synth` data set: its rendered images, masks and exact
+                 cameras (the depth and GT samples are decoded with the object file by the reader
+                 and dropped before an item is built) — for the domain-shift experiment
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.data import Dataset, DistributedSampler, Subset
+
+from pc_from_image.config import ModelConfig
+from pc_from_image.inference.prepare import FocalOptions, Preprocessing
+from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
+from pc_from_image.training.config import DEVICES, LR_SCHEDULES
+from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
+from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
+
+STAGE = "finetune"
+DATA_KINDS = ("folder", "pix3d", "synth")
+SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
+WEIGHT_NAMES = ("partial_to_full", "projection")
+ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
+
+
+def parse_data_spec(spec: str) -> tuple[str, Path]:
+    """"folder:DIR" / "pix3d:ROOT" / "synth:DIR" -> (kind, path); ValueError naming the forms."""
+    kind, sep, path = str(spec).partition(":")
+    if not sep or kind not in DATA_KINDS or not path:
+        raise ValueError(f"data must be KIND:PATH with KIND one of {', '.join(DATA_KINDS)} (e.g. folder:photos/), got {spec!r}")
+    return kind, Path(path)
+
+
+def held_out_indices(n_items: int, fraction: float) -> list[int]:
+    """The evenly spaced held-out slice: round(fraction * n) items, at least 1 when fraction > 0,
+    never all of them. ValueError when that leaves nothing to train on."""
+    if fraction <= 0:
+        return []
+    count = max(1, round(fraction * n_items))
+    if count >= n_items:
+        raise ValueError(f"val_fraction {fraction} holds out {count} of {n_items} images, leaving none to train on; lower it or add images")
+    return evenly_spaced(n_items, count)
+
+
+@dataclass
+class FinetuneConfig:
+    """One fine-tuning run (`pcfi finetune`); the field names the loop reads are TrainConfig's."""
+
+    data: str = ""  # KIND:PATH: folder:DIR, pix3d:ROOT or synth:DIR (module docstring)
+    weights: str | None = None  # checkpoint to start from: a joint- (or finetune-) stage grid model; optional with resume
+    out: str = ""  # run folder: last.pt, best.pt, log.jsonl, config.json
+    steps: int = 200  # optimizer steps to reach (a resumed run continues up to this step)
+    batch_size: int = 4  # images per step per process
+    lr: float = 1e-5  # Adam learning rate (a tenth of training's default: small steps away from the trained model)
+    lr_schedule: str = "constant"  # constant | cosine (decays to 0 at `steps`)
+    warmup_steps: int = 0  # linear learning-rate warm-up from 0 over this many steps
+    grad_clip: float = 0.0  # clip the global gradient norm to this value; 0 = off
+    seed: int = 0  # seeds torch, numpy, python and the data order
+    loss_weights: dict[str, float] = field(default_factory=dict)  # partial_to_full / projection (default 1 each)
+    freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
+    val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
+    eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
+    log_every: int = 10  # write a training record to log.jsonl every this many steps
+    checkpoint_every_s: float = 300.0  # wall-clock seconds between periodic last.pt writes
+    num_workers: int = 0  # DataLoader worker processes (0 = load in the training process)
+    device: str = "auto"  # auto (cuda when present) | cpu | cuda
+    amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
+    resume: bool = False  # continue OUT/last.pt at its step with its optimizer and RNG state
+    progress: bool = True  # show the rich progress bar (rank 0 only)
+    focal_px: float | None = None  # folder: focal length in pixels of every upright photo (as `pcfi reconstruct --focal-px`)
+    focal_mm: float | None = None  # folder: focal length in mm, with sensor_mm
+    sensor_mm: float | None = None  # folder: sensor extent along the upright photo's width, mm
+    fov_deg: float | None = None  # folder: horizontal field of view when EXIF gives no focal length
+    pix3d_category: str = "chair"  # pix3d: the category whose train records are used
+    pix3d_train_count: int = 3000  # pix3d: the first this many records of the category (JSON order) are train (paper: 3000)
+
+    @property
+    def stage(self) -> str:
+        return STAGE
+
+    @property
+    def init_from(self) -> str | None:
+        return self.weights
+
+    def focal(self) -> FocalOptions:
+        return FocalOptions(self.focal_px, self.focal_mm, self.sensor_mm, self.fov_deg)
+
+    def validate(self) -> "FinetuneConfig":
+        """Check every field; returns self. Raises ValueError with the offending field and value."""
+        parse_data_spec(self.data)
+        if not self.out:
+            raise ValueError("out: a run folder is required")
+        if not self.weights and not self.resume:
+            raise ValueError("weights: a checkpoint to start from is required (a joint-stage model of `pcfi train`)")
+        for name in ("steps", "batch_size", "log_every", "pix3d_train_count"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("eval_every", "num_workers", "warmup_steps"):
+            if int(getattr(self, name)) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr}")
+        if self.grad_clip < 0:
+            raise ValueError(f"grad_clip must be >= 0, got {self.grad_clip}")
+        if not self.checkpoint_every_s > 0:
+            raise ValueError(f"checkpoint_every_s must be > 0, got {self.checkpoint_every_s}")
+        if not (math.isfinite(self.val_fraction) and 0 <= self.val_fraction < 1):
+            raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+        if self.device not in DEVICES:
+            raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
+        unknown = sorted(set(self.loss_weights) - set(WEIGHT_NAMES))
+        if unknown:
+            raise ValueError(f"loss_weights: {unknown} need ground truth; fine-tuning has partial_to_full and projection only")
+        for name, value in self.loss_weights.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
+        if not any(self.loss_weights.get(n, 1.0) for n in WEIGHT_NAMES):
+            raise ValueError("loss_weights: partial_to_full and projection are both 0; nothing to minimise")
+        self.focal().validate()
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (with "stage": "finetune") for JSON and weights_only checkpoints."""
+        return json.loads(json.dumps({"stage": STAGE, **dataclasses.asdict(self)}))
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "FinetuneConfig":
+        """Inverse of to_dict; unknown keys are an error."""
+        d = {k: v for k, v in d.items() if k != "stage"}
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown finetune config keys {unknown}; known: {sorted(names)}")
+        return cls(**d)
+
+
+def check_source(ckpt: dict[str, Any], path: Path) -> None:
+    """CheckpointError (one line) unless ckpt is a grid depth-intermediation model of stage joint / finetune."""
+    kind = ckpt["model_kind"]
+    if kind != "pipeline":
+        raise CheckpointError(
+            path,
+            f"is a {kind!r} checkpoint (the PSGN baseline), not the depth-intermediation network: it has no depth map for L_d",
+            "fine-tune a checkpoint of `pcfi train --stage joint`",
+        )
+    if ckpt["config"]["model"].get("completion_kind") != "grid":
+        raise CheckpointError(
+            path,
+            f"has the {ckpt['config']['model'].get('completion_kind')!r} completion (the PCN baseline, no grid), not the paper's grid model",
+            "fine-tune a checkpoint of `pcfi train --stage joint` with the default completion",
+        )
+    if ckpt["stage"] not in SOURCE_STAGES:
+        raise CheckpointError(
+            path,
+            f"is a {ckpt['stage']!r}-stage checkpoint; fine-tuning starts from the end-to-end model",
+            "give the best.pt of `pcfi train --stage joint` (or of an earlier `pcfi finetune`)",
+        )
+
+
+def _normalise(image01: torch.Tensor, pre: Preprocessing) -> torch.Tensor:
+    mean = torch.tensor(pre.mean, dtype=torch.float32).reshape(3, 1, 1)
+    std = torch.tensor(pre.std, dtype=torch.float32).reshape(3, 1, 1)
+    return (image01 - mean) / std
+
+
+class UnlabeledViews(Dataset):
+    """The unlabeled images of a data source as network inputs, for the refinement losses.
+
+    kind, path: parse_data_spec's; pre: the checkpoint's preprocessing (S, mean / std, margin);
+    cfg: the folder focal options and the Pix3D split. Item: image (3, S, S) float32 normalised,
+    mask (1, S, S) bool, K (4,) float32 [fx, fy, cx, cy] of the S x S crop, silhouette_dt (S, S)
+    float32 (losses.refinement.silhouette_distance of the mask), index (int64). Nothing else:
+    no depth, no points (ITEM_KEYS).
+    """
+
+    def __init__(self, kind: str, path: Path, pre: Preprocessing, cfg: FinetuneConfig) -> None:
+        if kind not in DATA_KINDS:
+            raise ValueError(f"kind must be one of {DATA_KINDS}, got {kind!r}")
+        self.kind = kind
+        self.pre = pre
+        if kind == "folder":
+            from pc_from_image.data.adapters.folder import FolderConfig, FolderDataset
+
+            self.source: Dataset = FolderDataset(
+                path, FolderConfig(preprocessing=pre, focal_px=cfg.focal_px, focal_mm=cfg.focal_mm, sensor_mm=cfg.sensor_mm, fov_deg=cfg.fov_deg)
+            )
+        elif kind == "pix3d":
+            from pc_from_image.data.adapters.pix3d import Pix3DConfig, Pix3DDataset
+            from pc_from_image.data.adapters.view_crop import CropConfig
+
+            # missing_model="keep": the models are neither needed nor opened (load_view reads photo + mask).
+            self.crop = CropConfig(size=pre.input_size, margin=pre.margin)
+            p3d = Pix3DConfig(train_count=cfg.pix3d_train_count, crop=self.crop, missing_model="keep", render_depth=False)
+            self.source = Pix3DDataset(path, "train", cfg.pix3d_category, p3d)
+        else:
+            from pc_from_image.data.dataset import SynthDataset
+
+            self.source = SynthDataset(path, "train", preload=False, n_points=1)
+        if len(self.source) == 0:
+            raise ValueError(f"{kind}:{path} holds no training images")
+
+    def __len__(self) -> int:
+        return len(self.source)
+
+    def _view(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(normalised image (3, S, S), mask (1, S, S) bool, K (4,) float32) of item i."""
+        if self.kind == "folder":
+            item = self.source[i]
+            return item["image"], item["mask"], item["K"]
+        if self.kind == "pix3d":
+            from pc_from_image.data.adapters.view_crop import crop_to_mask, view_tensors
+
+            rec, rgb, mask, K = self.source.load_view(i)
+            if not mask.any():
+                raise ValueError(f"{self.source.root / rec['mask']}: mask is empty")
+            t = view_tensors(crop_to_mask(rgb, mask, K, self.crop))
+            return _normalise(t["image"], self.pre), t["mask"], t["K"]
+        return self._synth_view(i)
+
+    def _synth_view(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        from pc_from_image.geometry.camera import Intrinsics
+        from pc_from_image.geometry.crop import crop_and_resize
+
+        item = self.source[i]
+        image, mask, K = item["image"], item["mask"], item["K"]
+        s, size = image.shape[-1], self.pre.input_size
+        if s != size:
+            # The whole render resized to S (it is already the crop around the silhouette), K carried exactly.
+            k_old = Intrinsics(*(float(v) for v in K), s, s)
+            img, k_new = crop_and_resize(image.permute(1, 2, 0).numpy(), k_old, (0, 0, s), size)
+            msk, _ = crop_and_resize(mask[0].numpy(), k_old, (0, 0, s), size, "nearest")
+            image = torch.from_numpy(np.ascontiguousarray(img, dtype=np.float32)).permute(2, 0, 1)
+            mask = torch.from_numpy(np.ascontiguousarray(msk, dtype=bool))[None]
+            K = torch.from_numpy(k_new.as_vector().astype(np.float32))
+        return _normalise(image, self.pre), mask, K
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        from pc_from_image.losses.refinement import silhouette_distance
+
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"index {index} out of range for {len(self)} items")
+        i = int(index) % len(self)
+        image, mask, K = self._view(i)
+        return {
+            "image": image.contiguous(),
+            "mask": mask,
+            "K": K,
+            "silhouette_dt": silhouette_distance(mask)[0],
+            "index": torch.tensor(i, dtype=torch.int64),
+        }
+
+
+def set_finetune_mode(model: nn.Module, training: bool, freeze_bn: bool) -> None:
+    """Train mode for every module, except BatchNorm layers when freeze_bn (they keep their statistics)."""
+    model.train(training)
+    if training and freeze_bn:
+        for m in model.modules():
+            if isinstance(m, nn.modules.batchnorm._BatchNorm):
+                m.eval()
+
+
+class _FinetuneRun(_Run):
+    """training.loop._Run with the network from ``weights`` and the unlabeled data (module docstring)."""
+
+    cfg: FinetuneConfig
+
+    def _model_config(self) -> ModelConfig:
+        if self.resumed is not None:
+            path = self.out / LAST
+            self.origin = dict(self.resumed["config"].get("source") or {})
+            if self.cfg.weights and self.origin.get("weights") and Path(self.cfg.weights).resolve() != Path(self.origin["weights"]):
+                raise ValueError(
+                    f"{path}: this run was started from {self.origin['weights']}, not {self.cfg.weights}; "
+                    "drop --weights to resume it or choose another --out"
+                )
+            return model_config_of(self.resumed, path)
+        path = Path(self.cfg.weights)
+        ckpt = load_checkpoint(path, map_location="cpu")
+        check_source(ckpt, path)
+        train = ckpt["config"].get("train") if isinstance(ckpt["config"].get("train"), dict) else {}
+        self._start = (path, ckpt)
+        self.origin = {"weights": str(path.resolve()), "stage": ckpt["stage"], "step": int(ckpt["step"]), "preset": train.get("preset")}
+        return model_config_of(ckpt, path)
+
+    def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
+        # The network was built from this very checkpoint's config: every sub-network fits.
+        start_path, ckpt = self._start
+        return start_path, ckpt, ["depth_net", "completion"], {}
+
+    def _set_mode(self, training: bool) -> None:
+        set_finetune_mode(self.model, training, self.cfg.freeze_bn)
+
+    def _validate_at_start(self) -> bool:
+        # The starting weights' held-out loss is the "before" number, and best.pt is never worse than it.
+        return True
+
+    def _data(self) -> None:
+        cfg = self.cfg
+        kind, path = parse_data_spec(cfg.data)
+        pre = Preprocessing.from_checkpoint(self.model_cfg.preprocessing())
+        views = UnlabeledViews(kind, path, pre, cfg)
+        held = held_out_indices(len(views), cfg.val_fraction)
+        rest = sorted(set(range(len(views))) - set(held))
+        self.train_set = Subset(views, rest)
+        self.val_count = len(held)
+        self.val_set = Subset(views, held[self.ctx.rank :: self.ctx.world_size])
+        self.sampler = DistributedSampler(
+            self.train_set, num_replicas=self.ctx.world_size, rank=self.ctx.rank, shuffle=True, seed=cfg.seed, drop_last=True
+        )
+        self.batches_per_epoch = len(self.sampler) // cfg.batch_size
+        if self.batches_per_epoch == 0:
+            raise ValueError(
+                f"{cfg.data} has {len(rest)} training images ({len(self.sampler)} per process) after holding out {len(held)}, "
+                f"fewer than --batch-size {cfg.batch_size}; lower the batch size or --val-fraction"
+            )
+
+    def _payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
+        payload = super()._payload(metrics)
+        payload["config"]["source"] = dict(self.origin)
+        return payload
+
+
+def finetune(cfg: FinetuneConfig, console=None) -> TrainResult:
+    """Run one fine-tuning as ``cfg`` says (module docstring), alone or under torchrun."""
+    cfg.validate()
+    ctx: DistContext = setup_distributed(cfg.device)
+    try:
+        result = _FinetuneRun(cfg, ctx, console).run()
+        barrier(ctx)
+        return result
+    finally:
+        teardown(ctx)

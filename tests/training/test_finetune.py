@@ -1,0 +1,292 @@
+"""`pcfi finetune`: unlabeled items (no GT), the self-supervised loss goes down, exact resume,
+checkpoints that inference loads, and one-line refusals of unusable starting checkpoints."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+from typer.testing import CliRunner
+
+from pc_from_image.cli.app import app
+from pc_from_image.training.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
+from pc_from_image.training.config import TrainConfig
+from pc_from_image.training.finetune import (
+    ITEM_KEYS,
+    FinetuneConfig,
+    UnlabeledViews,
+    finetune,
+    held_out_indices,
+    parse_data_spec,
+)
+from pc_from_image.training.loop import train
+
+runner = CliRunner()
+
+
+def _same_tree(a, b, where=""):
+    if isinstance(a, dict):
+        assert set(a) == set(b), where
+        for k in a:
+            _same_tree(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same_tree(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert a.dtype == b.dtype and a.shape == b.shape and torch.equal(a, b), where
+    else:
+        assert a == b, where
+
+
+@pytest.fixture(scope="module")
+def joint_ckpt(tiny_data, tiny_overrides, tmp_path_factory) -> Path:
+    """One joint-stage step of the tiny network: a real `pcfi train` checkpoint to start from."""
+    out = tmp_path_factory.mktemp("joint") / "run"
+    train(TrainConfig(stage="joint", data=str(tiny_data), out=str(out), overrides=tiny_overrides, steps=1, batch_size=2,
+                      eval_every=0, val_items=1, progress=False))
+    return out / "last.pt"
+
+
+@pytest.fixture(scope="module")
+def photos(tiny_data, tmp_path_factory) -> Path:
+    """The tiny data set's 8 rendered views as a plain folder: x.png + masks/x.png (no depth, no camera)."""
+    from pc_from_image.data.dataset import SynthDataset
+
+    root = tmp_path_factory.mktemp("photos")
+    (root / "masks").mkdir()
+    n = 0
+    for split in ("train", "val"):
+        ds = SynthDataset(tiny_data, split, n_points=1)
+        for i in range(len(ds)):
+            item = ds[i]
+            rgb = (item["image"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+            Image.fromarray(rgb).save(root / f"v{n}.png")
+            Image.fromarray(item["mask"][0].numpy().astype(np.uint8) * 255).save(root / "masks" / f"v{n}.png")
+            n += 1
+    return root
+
+
+def _cfg(photos, joint_ckpt, out, **kw) -> FinetuneConfig:
+    base = dict(data=f"folder:{photos}", weights=str(joint_ckpt), out=str(out), batch_size=2, lr=1e-3, val_fraction=0.25,
+                eval_every=0, progress=False, seed=3)
+    return FinetuneConfig(**{**base, **kw})
+
+
+def _brute_distance(mask: np.ndarray) -> np.ndarray:
+    """Distance of every pixel centre to the nearest mask pixel centre, by brute force."""
+    on = np.argwhere(mask)
+    grid = np.stack(np.meshgrid(np.arange(mask.shape[0]), np.arange(mask.shape[1]), indexing="ij"), -1).reshape(-1, 1, 2)
+    return np.sqrt(((grid - on[None]) ** 2).sum(-1).min(1)).reshape(mask.shape)
+
+
+def test_folder_items_are_reconstructs_inputs_without_ground_truth(photos, joint_ckpt):
+    from pc_from_image.inference.prepare import FocalOptions, Preprocessing, prepare
+
+    ckpt = load_checkpoint(joint_ckpt)
+    pre = Preprocessing.from_checkpoint(ckpt["preprocessing"])
+    views = UnlabeledViews("folder", photos, pre, FinetuneConfig(fov_deg=40.0))
+    assert len(views) == 8
+    for i in (0, 5):
+        item = views[i]
+        assert set(item) == set(ITEM_KEYS)  # no depth, no points, no centre
+        ref = prepare(photos / f"v{i}.png", photos / "masks" / f"v{i}.png", FocalOptions(fov_deg=40.0), pre)
+        assert np.array_equal(item["image"].numpy(), ref.image) and np.array_equal(item["mask"][0].numpy(), ref.mask)
+        assert np.array_equal(item["K"].numpy(), ref.K.as_vector().astype(np.float32))
+        np.testing.assert_allclose(item["silhouette_dt"].numpy(), _brute_distance(ref.mask), rtol=0, atol=1e-5)
+
+
+def _pix3d_tree(root: Path) -> Path:
+    """3 chair records: photo + mask; the model files are garbage (reading one would fail) and the
+    third (test-split) record's photo does not exist (reading it would fail)."""
+    recs = []
+    for i, (w, h) in enumerate([(48, 40), (40, 56), (44, 44)]):
+        m = np.zeros((h, w), np.uint8)
+        m[h // 4 : 3 * h // 4, w // 3 : 2 * w // 3] = 255
+        (root / "img/chair").mkdir(parents=True, exist_ok=True)
+        (root / "mask/chair").mkdir(parents=True, exist_ok=True)
+        (root / f"model/chair/m{i}").mkdir(parents=True, exist_ok=True)
+        if i < 2:
+            rgb = np.full((h, w, 3), 40, np.uint8)
+            rgb[m > 0] = (200, 30, 30)
+            Image.fromarray(rgb).save(root / f"img/chair/{i}.png")
+        Image.fromarray(m).save(root / f"mask/chair/{i}.png")
+        (root / f"model/chair/m{i}/model.obj").write_text("this is not an OBJ file\n")
+        recs.append({"img": f"img/chair/{i}.png", "mask": f"mask/chair/{i}.png", "model": f"model/chair/m{i}/model.obj",
+                     "category": "chair", "img_size": [w, h], "focal_length": 35.0 + i,
+                     "rot_mat": np.eye(3).tolist(), "trans_mat": [0.0, 0.0, 3.0]})
+    (root / "pix3d.json").write_text(json.dumps(recs))
+    return root
+
+
+def test_pix3d_items_are_train_photos_and_masks_only(tmp_path):
+    from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN, square_crop_box
+    from pc_from_image.inference.prepare import Preprocessing
+
+    root = _pix3d_tree(tmp_path / "pix3d")
+    pre = Preprocessing(32, (0.5, 0.5, 0.5), (0.25, 0.25, 0.25))
+    views = UnlabeledViews("pix3d", root, pre, FinetuneConfig(pix3d_train_count=2))
+    assert len(views) == 2
+    for i, (w, h) in enumerate([(48, 40), (40, 56)]):
+        item = views[i]
+        assert set(item) == set(ITEM_KEYS)
+        # K: f = focal_mm * W / 32 (Pix3D), principal point at the image centre, carried through the crop
+        side = square_crop_box((w // 3, h // 4, 2 * w // 3, 3 * h // 4), w, h, DEFAULT_CROP_MARGIN)[2]
+        f = (35.0 + i) * w / 32
+        assert float(item["K"][0]) == pytest.approx(f * 32 / side, rel=1e-5)
+        red = item["image"][0] > 0  # (r - 0.5) / 0.25 > 0: the object's red, not the grey background
+        assert (red == item["mask"][0]).float().mean() > 0.95
+        assert float(item["image"][0, 16, 16]) == pytest.approx((200 / 255 - 0.5) / 0.25, abs=1e-5)
+        np.testing.assert_allclose(item["silhouette_dt"].numpy(), _brute_distance(item["mask"][0].numpy()), atol=1e-5)
+
+
+def test_synth_items_are_the_renders_images_masks_and_cameras(tiny_data):
+    from pc_from_image.data.dataset import SynthDataset
+    from pc_from_image.inference.prepare import Preprocessing
+
+    ref = SynthDataset(tiny_data, "train", n_points=1)
+    for size in (32, 16):  # the render's own size, and resized with K carried exactly
+        pre = Preprocessing(size, (0.5, 0.4, 0.3), (0.2, 0.2, 0.2))
+        views = UnlabeledViews("synth", tiny_data, pre, FinetuneConfig())
+        assert len(views) == len(ref) == 6
+        item, r = views[3], ref[3]
+        assert set(item) == set(ITEM_KEYS) and item["image"].shape == (3, size, size)
+        scale = size / 32
+        expect = r["K"].double() * scale
+        torch.testing.assert_close(item["K"].double(), expect, rtol=1e-6, atol=1e-5)
+        if size == 32:
+            norm = (r["image"] - torch.tensor([0.5, 0.4, 0.3]).reshape(3, 1, 1)) / 0.2
+            assert torch.equal(item["mask"], r["mask"]) and torch.allclose(item["image"], norm, atol=1e-6)
+        else:  # nearest-exact halving keeps the pixel whose centre is nearest: (2i + 0.5) -> 2i + 1
+            assert torch.equal(item["mask"][0], r["mask"][0, 1::2, 1::2])
+
+
+def test_held_out_slice_and_config_errors():
+    assert held_out_indices(10, 0.0) == [] and held_out_indices(10, 0.1) == [0]
+    assert held_out_indices(8, 0.25) == [0, 7] and len(held_out_indices(3, 0.01)) == 1
+    with pytest.raises(ValueError, match="leaving none"):
+        held_out_indices(1, 0.5)
+    assert parse_data_spec("pix3d:/data/pix3d") == ("pix3d", Path("/data/pix3d"))
+    for bad in ("photos/", "images:x", "folder:"):
+        with pytest.raises(ValueError, match="KIND:PATH"):
+            parse_data_spec(bad)
+    with pytest.raises(ValueError, match="need ground truth"):
+        FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"chamfer": 1.0}).validate()
+    with pytest.raises(ValueError, match="both 0"):
+        FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"partial_to_full": 0, "projection": 0}).validate()
+    with pytest.raises(ValueError, match="weights"):
+        FinetuneConfig(data="folder:x", out="o").validate()
+    cfg = FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"projection": 0.5})
+    assert FinetuneConfig.from_dict(cfg.to_dict()) == cfg and cfg.to_dict()["stage"] == "finetune"
+
+
+def _built_run(cfg):
+    from pc_from_image.training.distributed import DistContext
+    from pc_from_image.training.finetune import _FinetuneRun
+
+    run = _FinetuneRun(cfg, DistContext(1, 0, 0, torch.device("cpu"), owns_group=False), None)
+    run.out.mkdir(parents=True, exist_ok=True)
+    run._build()
+    run._data()
+    return run
+
+
+@pytest.mark.parametrize("freeze_bn, steps", [(True, 5), (False, 2)])
+def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, joint_ckpt, tmp_path, freeze_bn, steps):
+    from torch.utils.data import default_collate
+
+    from pc_from_image.training.stages import stage_loss
+
+    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", freeze_bn=freeze_bn))
+    assert run.weights.to_dict() | {"partial_to_full": 0, "projection": 0, "confidence_sigma": None} == {
+        k: (None if k == "confidence_sigma" else 0.0) for k in run.weights.to_dict()}
+    assert run.weights.partial_to_full == run.weights.projection == 1.0
+    batch = default_collate([run.train_set[i] for i in range(2)])
+    before = {k: v.clone() for k, v in run.model.state_dict().items()}
+
+    def loss():  # the mode the steps train in (BatchNorm on batch statistics when they are not frozen)
+        run._set_mode(True)
+        with torch.no_grad():
+            return float(stage_loss(run.forward(batch), batch, run.weights)[0])
+
+    start = loss()
+    for _ in range(steps):
+        run.train_step(batch)
+    end = loss()
+    assert end < 0.8 * start, (start, end)
+    after = run.model.state_dict()
+    moved = {k.split(".")[0] for k in before if before[k].is_floating_point() and not torch.equal(before[k], after[k])}
+    assert moved == {"depth_net", "completion"}  # end to end: both networks got gradients
+    stats = [k for k in before if k.endswith("running_mean")]
+    assert stats and all(torch.equal(before[k], after[k]) for k in stats) == freeze_bn
+
+
+def test_finetune_resumes_exactly_and_writes_a_normal_checkpoint(photos, joint_ckpt, tmp_path):
+    full = finetune(_cfg(photos, joint_ckpt, tmp_path / "full", steps=4))
+    finetune(_cfg(photos, joint_ckpt, tmp_path / "split", steps=2))
+    res = runner.invoke(app, ["finetune", "--data", f"folder:{photos}", "--out", str(tmp_path / "split"), "--steps", "4",
+                              "--batch-size", "2", "--lr", "1e-3", "--val-fraction", "0.25", "--eval-every", "0", "--seed", "3",
+                              "--resume", "--no-progress"])
+    assert res.exit_code == 0, res.output
+    a, b = load_checkpoint(tmp_path / "full" / "last.pt"), load_checkpoint(tmp_path / "split" / "last.pt")
+    assert a["step"] == b["step"] == 4 and a["stage"] == "finetune" and a["model_kind"] == "pipeline"
+    for key in ("model", "optimizer", "rng"):
+        _same_tree(a[key], b[key], key)
+    assert a["metrics"]["val"] == b["metrics"]["val"]
+    start = load_checkpoint(joint_ckpt)
+    assert any(not torch.equal(start["model"][k], a["model"][k]) for k in a["model"])
+    assert a["config"]["source"]["weights"] == str(joint_ckpt.resolve()) and a["config"]["source"]["stage"] == "joint"
+    assert a["preprocessing"] == start["preprocessing"] and a["config"]["model"] == start["config"]["model"]
+    log = [json.loads(line) for line in (tmp_path / "full" / "log.jsonl").read_text().splitlines()]
+    vals = [r for r in log if r["event"] == "val"]
+    assert [r["step"] for r in vals] == [0, 4] and all(set(r["metrics"]) == {"total", "partial_to_full", "projection"} for r in vals)
+    start_rec = next(r for r in log if r["event"] == "start")
+    assert start_rec["train_views"] == 6 and start_rec["val_views"] == 2
+    best = load_checkpoint(tmp_path / "full" / "best.pt")
+    assert best["metrics"]["best"]["score"] == min(r["score"] for r in vals) == full.metrics["best"]["score"]
+
+    from pc_from_image.inference.prepare import prepare
+    from pc_from_image.inference.reconstructor import Reconstructor
+
+    for name in ("last.pt", "best.pt"):
+        rec = Reconstructor(tmp_path / "full" / name, device="cpu")
+        out = rec.reconstruct([prepare(photos / "v1.png", photos / "masks" / "v1.png", preprocessing=rec.preprocessing)])
+        assert out[0].points.shape == (64, 3) and np.isfinite(out[0].points).all() and rec.info["stage"] == "finetune"
+    # a fine-tuned checkpoint can start another fine-tuning; resuming with other --weights is refused
+    with pytest.raises(ValueError, match="started from"):
+        finetune(_cfg(photos, tmp_path / "full" / "last.pt", tmp_path / "split", steps=5, resume=True))
+
+
+def _fake_checkpoint(path: Path, kind: str, stage: str, overrides: dict) -> Path:
+    from pc_from_image.config import get_preset
+    from pc_from_image.training.config import apply_overrides
+
+    model_cfg = apply_overrides(get_preset("cpu"), overrides)
+    model = build_model(kind, model_cfg)
+    save_checkpoint(path, {"model_kind": kind, "stage": stage, "config": {"model": model_cfg.to_dict(), "train": {}},
+                           "preprocessing": model_cfg.preprocessing(), "model": model.state_dict(), "step": 0})
+    return path
+
+
+def test_unusable_starting_checkpoints_are_refused_in_one_line(photos, tiny_overrides, tmp_path):
+    cases = [
+        (_fake_checkpoint(tmp_path / "psgn.pt", "psgn", "psgn", tiny_overrides), "'psgn' checkpoint (the PSGN baseline)"),
+        (_fake_checkpoint(tmp_path / "pcn.pt", "pipeline", "joint", {**tiny_overrides, "completion_kind": "pcn"}), "PCN baseline"),
+        (_fake_checkpoint(tmp_path / "depth.pt", "pipeline", "depth", tiny_overrides), "'depth'-stage checkpoint"),
+    ]
+    for path, message in cases:
+        with pytest.raises(CheckpointError, match="fine-tun"):
+            finetune(FinetuneConfig(data=f"folder:{photos}", weights=str(path), out=str(tmp_path / "o"), progress=False))
+        res = runner.invoke(app, ["finetune", "--data", f"folder:{photos}", "--weights", str(path), "--out", str(tmp_path / "o"), "--no-progress"])
+        lines = [line for line in res.output.splitlines() if line.strip()]
+        assert res.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], res.output
+        assert str(path) in lines[0]
+    res = runner.invoke(app, ["finetune", "--data", str(photos), "--weights", "w.pt", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "KIND:PATH" in res.output
+    res = runner.invoke(app, ["finetune", "--data", f"folder:{photos}", "--weights", "w.pt", "--out", str(tmp_path / "o"),
+                              "--weight", "partial_to_full=1,chamfer=1"])
+    assert res.exit_code == 2 and "need ground truth" in res.output
