@@ -26,17 +26,17 @@ class Device(str, enum.Enum):
 
 
 def evaluate(
-    weights: list[Path] = typer.Option(..., "--weights", help="Checkpoint from `pcfi train` (repeat for more rows).", show_default=False),
-    data: str = typer.Option(..., "--data", help="Data set folder (from `pcfi synth`) or pix3d:ROOT (Pix3D chairs).", show_default=False),
-    split: str = typer.Option("test", "--split", help="train | val | test (Pix3D: train | test)."),
+    weights: list[Path] = typer.Option(..., "--weights", help="Checkpoint from `pcfi train` (repeat for more rows).", show_default=False, metavar="FILE"),
+    data: str = typer.Option(..., "--data", help="Data set folder (from `pcfi synth`) or pix3d:ROOT (Pix3D chairs).", show_default=False, metavar="DIR|pix3d:ROOT"),
+    split: str = typer.Option("test", "--split", help="train | val | test (Pix3D: train | test).", metavar="SPLIT"),
     protocol: Protocol = typer.Option(Protocol.object, "--protocol", help="'object' (GT bounding sphere -> unit sphere) or 'pix3d' (each cloud bbox-centred, longest side 1)."),
     limit: int = typer.Option(0, "--limit", help="Evaluate N evenly spaced views of the split (deterministic); 0 = all.", metavar="N"),
     out: Path = typer.Option(None, "--out", help="Write results.md, results.csv and results.json to this folder.", show_default=False, metavar="DIR"),
     batch_size: int = typer.Option(8, "--batch-size", help="Views per forward pass.", metavar="B"),
     device: Device = typer.Option(Device.auto, "--device", help="auto (cuda when present) | cpu | cuda."),
-    seed: int = typer.Option(0, "--seed", help="Seed of torch and of the EMD resampling."),
+    seed: int = typer.Option(0, "--seed", help="Seed of torch and of the EMD resampling.", metavar="INT"),
     gt_points: int = typer.Option(0, "--gt-points", help="GT points per view for CD, F-score and IoU; 0 = all stored.", metavar="M"),
-    tau: float = typer.Option(0.01, "--tau", help="F-score threshold in the protocol's unit (0.01 = 1 %)."),
+    tau: float = typer.Option(0.01, "--tau", help="F-score threshold in the protocol's unit (0.01 = 1 %).", metavar="TAU"),
     emd_points: int = typer.Option(1024, "--emd-points", help="Points per cloud for the exact EMD (seeded resampling).", metavar="P"),
     workers: int = typer.Option(0, "--workers", help="Threads for the per-view metrics; 0 = one per CPU core.", metavar="T"),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON (without per-view records) instead of tables."),

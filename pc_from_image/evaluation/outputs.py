@@ -78,9 +78,14 @@ def write_outputs(result: EvalResult, out_dir: str | Path) -> dict[str, Path]:
 
 
 def print_report(result: EvalResult, console: Any = None) -> None:
-    """The header and one rich table per metric (best of each column in bold)."""
+    """The header and one rich table per metric (best of each column in bold).
+
+    Rows are methods as in the paper's Table 1; a table too wide for the terminal (13 categories)
+    is printed turned, categories as rows, as the paper's Tables 2 and 3 are.
+    """
     from rich.console import Console
     from rich.markup import escape
+    from rich.measure import Measurement
     from rich.table import Table
 
     console = console or Console()
@@ -89,12 +94,21 @@ def print_report(result: EvalResult, console: Any = None) -> None:
     for line in header_lines(result):
         console.print(f"  {line}", markup=False, highlight=False)
     for block in build_blocks(result):
-        table = Table(title=f"{block.metric.label} ({block.metric.better} is better)", title_justify="left")
+        title = f"{block.metric.label} ({block.metric.better} is better)"
+        best = block.best() if len(block.rows) > 1 else [None] * len(block.columns)
+        cells = [[f"[bold]{_fmt(v)}[/bold]" if v is not None and v == b else _fmt(v) for v, b in zip(values, best)] for _, values in block.rows]
+        names = [escape(name) for name, _ in block.rows]
+        table = Table(title=title, title_justify="left")
         table.add_column("method", no_wrap=True)
         for col in block.columns:
             table.add_column(col, justify="right", no_wrap=True)
-        best = block.best() if len(block.rows) > 1 else [None] * len(block.columns)
-        for name, values in block.rows:
-            cells = [f"[bold]{_fmt(v)}[/bold]" if v is not None and v == b else _fmt(v) for v, b in zip(values, best)]
-            table.add_row(escape(name), *cells)
+        for name, row in zip(names, cells):
+            table.add_row(name, *row)
+        if Measurement.get(console, console.options.update(max_width=10_000), table).maximum > console.width:
+            table = Table(title=title, title_justify="left")
+            table.add_column("category", no_wrap=True)
+            for name in names:
+                table.add_column(name, justify="right")
+            for j, col in enumerate(block.columns):
+                table.add_row(col, *(row[j] for row in cells), end_section=j == len(result.categories) - 1)
         console.print(table)

@@ -106,3 +106,16 @@ def test_rich_report_prints_every_block(evaluated):
     for block in build_blocks(evaluated):
         assert block.metric.label in text
     assert "joint (joint/best.pt)" in text and "mean (samples)" in text
+
+
+def test_rich_report_turns_tables_too_wide_for_the_terminal(evaluated):
+    from rich.console import Console
+
+    wide, narrow = Console(record=True, width=200), Console(record=True, width=50)
+    print_report(evaluated, wide)
+    print_report(evaluated, narrow)
+    wide_text = wide.export_text()
+    assert "┃ category " not in wide_text and "┃ method " in wide_text  # rows = methods, as Table 1
+    text = narrow.export_text()
+    assert "┃ category " in text and "│ mean (samples) │" in text  # rows = categories, as Tables 2 and 3
+    assert max(len(line) for line in text.splitlines()) <= 50
