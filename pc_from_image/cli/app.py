@@ -12,6 +12,7 @@ import typer
 from pc_from_image import __version__
 from pc_from_image.cli import compare as compare_cmd
 from pc_from_image.cli import evaluate as evaluate_cmd
+from pc_from_image.cli import export as export_cmd
 from pc_from_image.cli import finetune as finetune_cmd
 from pc_from_image.cli import reconstruct as reconstruct_cmd
 from pc_from_image.cli import render as render_cmd
@@ -51,6 +52,7 @@ app.command("finetune")(finetune_cmd.finetune)
 app.command("reconstruct")(reconstruct_cmd.reconstruct)
 app.command("view")(view_cmd.view)
 app.command("evaluate")(evaluate_cmd.evaluate)
+app.command("export")(export_cmd.export)
 
 
 def main() -> None:

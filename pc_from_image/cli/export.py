@@ -1,0 +1,25 @@
+"""`pcfi export SRC --out DST`: a release checkpoint (no optimizer state, fp16 weights)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pc_from_image.cli.errors import fail
+
+
+def export(
+    src: Path = typer.Argument(..., help="Checkpoint written by `pcfi train` / `pcfi finetune`."),
+    out: Path = typer.Option(..., "--out", help="Release file to write (e.g. weights/pcfi-cpu-synth13.pt)."),
+    dtype: str = typer.Option("float16", "--dtype", help="float16 | bfloat16 | float32 storage of the weights."),
+) -> None:
+    """Strip training state from a checkpoint and store its weights compactly, for shipping."""
+    from pc_from_image.io.errors import InputFileError
+    from pc_from_image.training.export import export_checkpoint
+
+    try:
+        info = export_checkpoint(src, out, dtype)
+    except (InputFileError, ValueError) as exc:
+        raise fail(str(exc)) from None
+    typer.echo(f"wrote {info['path']} ({info['bytes'] / 1e6:.1f} MB, {info['dtype']}, sha256 {info['sha256'][:16]}…)")

@@ -1,0 +1,55 @@
+"""Release files: no training state, fp16 weights, still a checkpoint every command reads."""
+
+from __future__ import annotations
+
+import torch
+from typer.testing import CliRunner
+
+from pc_from_image.cli.app import app
+from pc_from_image.training.checkpoint import load_checkpoint, load_model
+from pc_from_image.training.config import TrainConfig
+from pc_from_image.training.export import export_checkpoint
+from pc_from_image.training.loop import train
+
+
+def _joint_run(tiny_data, tiny_overrides, out):
+    cfg = TrainConfig(stage="joint", data=str(tiny_data), out=str(out), overrides=tiny_overrides, steps=1, batch_size=2,
+                      eval_every=0, progress=False)
+    train(cfg)
+    return out / "last.pt"
+
+
+def test_export_drops_training_state_and_keeps_the_network(tiny_data, tiny_overrides, tmp_path):
+    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+    info = export_checkpoint(src, tmp_path / "release.pt")
+    rel = load_checkpoint(tmp_path / "release.pt")
+    full = load_checkpoint(src)
+    assert "optimizer" in full and not {"optimizer", "rng", "scaler"} & set(rel)
+    assert rel["config"] == full["config"] and rel["preprocessing"] == full["preprocessing"]
+    assert all(v.dtype == torch.float16 for v in rel["model"].values() if v.is_floating_point())
+    assert info["bytes"] < (src).stat().st_size / 2
+    # the fp16 weights equal the float32 ones to fp16 rounding, and the network runs the same
+    m_full, _ = load_model(src)
+    m_rel, _ = load_model(tmp_path / "release.pt")
+    for (k, a), (_, b) in zip(m_full.state_dict().items(), m_rel.state_dict().items()):
+        if a.is_floating_point():
+            assert b.dtype == torch.float32
+            torch.testing.assert_close(b, a.half().float(), rtol=0, atol=0, msg=k)
+    s = full["preprocessing"]["input_size"]
+    g = torch.Generator().manual_seed(0)
+    image = torch.rand(1, 3, s, s, generator=g)
+    mask = torch.zeros(1, 1, s, s, dtype=torch.bool)
+    mask[..., s // 4 : 3 * s // 4, s // 4 : 3 * s // 4] = True
+    K = torch.tensor([[s * 1.2, s * 1.2, s / 2, s / 2]])
+    with torch.inference_mode():
+        pa, pb = m_full(image, mask, K)["points"], m_rel(image, mask, K)["points"]
+    assert (pa - pb).abs().max() < 5e-2  # fp16 weights: small, bounded change of the output
+
+
+def test_export_cli(tiny_data, tiny_overrides, tmp_path):
+    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+    res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt")])
+    assert res.exit_code == 0, res.output
+    assert "wrote" in res.output and (tmp_path / "w.pt").is_file()
+    bad = CliRunner().invoke(app, ["export", str(tmp_path / "missing.pt"), "--out", str(tmp_path / "x.pt")])
+    assert bad.exit_code == 2 and "missing.pt" in bad.output and not (tmp_path / "x.pt").exists()
