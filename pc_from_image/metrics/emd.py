@@ -28,18 +28,10 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial.distance import cdist
 from scipy.spatial.transform import Rotation
 
+from pc_from_image.metrics.validation import as_cloud
+
 APPROX_MAX_RELATIVE_EXCESS = 0.20
 """Stated bound: (emd_approx - emd_exact) / emd_exact <= this on clouds like the bench's (measured <= 12 %)."""
-
-
-def _as_cloud(name: str, x) -> np.ndarray:
-    arr = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise ValueError(f"{name} must be a non-empty (N, 3) cloud, got shape {arr.shape}")
-    arr = arr.astype(np.float64, copy=False)
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf")
-    return arr
 
 
 def _check_equal(a: np.ndarray, b: np.ndarray) -> None:
@@ -52,7 +44,7 @@ def _check_equal(a: np.ndarray, b: np.ndarray) -> None:
 
 def exact_matching(a, b) -> np.ndarray:
     """a, b: (N, 3) -> perm (N,) int64 with b[perm[i]] matched to a[i] under the optimal bijection."""
-    a, b = _as_cloud("a", a), _as_cloud("b", b)
+    a, b = as_cloud("a", a), as_cloud("b", b)
     _check_equal(a, b)
     rows, cols = linear_sum_assignment(cdist(a, b, "sqeuclidean"))
     perm = np.empty(a.shape[0], dtype=np.int64)
@@ -62,7 +54,7 @@ def exact_matching(a, b) -> np.ndarray:
 
 def emd_exact(a, b) -> float:
     """a, b: (N, 3) array or tensor -> exact EMD (mean squared distance under the optimal bijection)."""
-    a, b = _as_cloud("a", a), _as_cloud("b", b)
+    a, b = as_cloud("a", a), as_cloud("b", b)
     _check_equal(a, b)
     cost = cdist(a, b, "sqeuclidean")
     rows, cols = linear_sum_assignment(cost)
@@ -122,7 +114,7 @@ def _kd_cells(x, leaf):
 
 def approx_matching(a, b, passes: int = 3, seed: int = 0, leaf: int = 32, group: int = 128) -> np.ndarray:
     """a, b: (N, 3) -> perm (N,) int64, a bijection close to optimal (see the module docstring)."""
-    a, b = _as_cloud("a", a), _as_cloud("b", b)
+    a, b = as_cloud("a", a), as_cloud("b", b)
     _check_equal(a, b)
     if passes < 0 or leaf < 1 or group < 2:
         raise ValueError(f"need passes >= 0, leaf >= 1, group >= 2; got {passes}, {leaf}, {group}")

@@ -19,23 +19,15 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from pc_from_image.metrics.validation import as_cloud
+
 OVERLAP_TOL = 1e-6
 """Per-axis overlaps below this many voxels are treated as no overlap (float-rounding guard)."""
 
 
-def _as_points(name: str, x) -> np.ndarray:
-    arr = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise ValueError(f"{name} must be a non-empty (N, 3) cloud, got shape {arr.shape}")
-    arr = arr.astype(np.float64, copy=False)
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf")
-    return arr
-
-
 def voxel_occupancy(points, lo: float = -1.0, hi: float = 1.0, resolution: int = 32) -> np.ndarray:
     """points: (N, 3) -> (R, R, R) float64 occupancy in [0, 1], index [ix, iy, iz] along (x, y, z)."""
-    pts = _as_points("points", points)
+    pts = as_cloud("points", points)
     if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
         raise ValueError(f"grid bounds must satisfy lo < hi, got lo={lo}, hi={hi}")
     if not isinstance(resolution, (int, np.integer)) or resolution < 1:

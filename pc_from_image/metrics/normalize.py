@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pc_from_image.metrics.validation import as_cloud
+
 
 @dataclass(frozen=True)
 class Protocol:
@@ -47,18 +49,9 @@ def get_protocol(name: str) -> Protocol:
     return PROTOCOLS[name]
 
 
-def _as_points(name: str, x) -> np.ndarray:
-    arr = np.asarray(x, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise ValueError(f"{name} must be a non-empty (N, 3) cloud, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} contains NaN or inf")
-    return arr
-
-
 def bbox_normalize(points) -> np.ndarray:
     """points: (N, 3) -> (N, 3) with bbox centre at 0 and longest bbox side 1 (Pix3D)."""
-    pts = _as_points("points", points)
+    pts = as_cloud("points", points)
     lo, hi = pts.min(0), pts.max(0)
     side = float((hi - lo).max())
     if side <= 0:
@@ -70,7 +63,7 @@ def sphere_transform(gt) -> tuple[np.ndarray, float]:
     """gt: (M, 3) -> (centre (3,), radius) of its exact minimum enclosing ball; ValueError if radius 0."""
     from pc_from_image.data.shapes.bounding_sphere import minimum_ball  # trimesh import is slow
 
-    centre, radius = minimum_ball(_as_points("gt", gt))
+    centre, radius = minimum_ball(as_cloud("gt", gt))
     if not radius > 0:
         raise ValueError("all ground-truth points coincide: the bounding sphere has radius 0")
     return np.asarray(centre, dtype=np.float64), float(radius)
@@ -79,7 +72,7 @@ def sphere_transform(gt) -> tuple[np.ndarray, float]:
 def normalize_pair(pred, gt, protocol: str = "object") -> tuple[np.ndarray, np.ndarray]:
     """pred: (N, 3), gt: (M, 3), protocol name -> (pred', gt') float64 in the protocol's frame."""
     proto = get_protocol(protocol)
-    p, g = _as_points("pred", pred), _as_points("gt", gt)
+    p, g = as_cloud("pred", pred), as_cloud("gt", gt)
     if proto.name == "object":
         centre, radius = sphere_transform(g)
         return (p - centre) / radius, (g - centre) / radius
