@@ -84,18 +84,7 @@ def finetune(
     except ValueError as exc:
         raise fail(" ".join(str(exc).split())) from None
 
-    from rich.console import Console
-
+    from pc_from_image.cli.run_report import run_and_report
     from pc_from_image.training.finetune import finetune as run_finetune
 
-    console = Console(stderr=True)
-    try:
-        result = run_finetune(cfg, console=console)
-    except (ValueError, FileNotFoundError) as exc:
-        raise fail(" ".join(str(exc).split())) from None
-    best = result.metrics.get("best") or {}
-    line = f"finetune: step {result.step} -> {out / 'last.pt'}"
-    if best.get("score") is not None:
-        line += f"; best held-out self-supervised loss {best['score']:.5g} at step {best['step']} ({out / 'best.pt'})"
-    if result.is_main:
-        console.print(line)
+    run_and_report(run_finetune, cfg, "finetune", lambda best: "held-out self-supervised loss")

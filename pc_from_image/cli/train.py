@@ -77,18 +77,7 @@ def train(
     except ValueError as exc:
         raise fail(str(exc)) from None
 
-    from rich.console import Console
-
+    from pc_from_image.cli.run_report import run_and_report
     from pc_from_image.training.loop import train as run_training
 
-    console = Console(stderr=True)
-    try:
-        result = run_training(cfg, console=console)
-    except (ValueError, FileNotFoundError) as exc:
-        raise fail(" ".join(str(exc).split())) from None
-    best = result.metrics.get("best") or {}
-    line = f"{cfg.stage}: step {result.step} -> {Path(cfg.out) / 'last.pt'}"
-    if best.get("score") is not None:
-        line += f"; best val {best['name']} {best['score']:.5g} at step {best['step']} ({Path(cfg.out) / 'best.pt'})"
-    if result.is_main:
-        console.print(line)
+    run_and_report(run_training, cfg, cfg.stage, lambda best: f"val {best['name']}")
