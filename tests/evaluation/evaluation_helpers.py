@@ -10,21 +10,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-TINY_OVERRIDES = {
-    "depth.input_size": 32,
-    "depth.width": 0.0625,
-    "depth.center_hidden": 8,
-    "completion.grid_k": 16,
-    "completion.width": 0.0625,
-    "completion.num_keypoints": 16,
-    "completion.num_points": 64,
-    "completion.folding_hidden": [16, 16],
-    "pcn.width": 0.0625,
-    "pcn.max_input_points": 64,
-    "psgn.width": 0.0625,
-    "psgn.deconv_grid": 4,
-    "psgn.num_points": 64,
-}
+from tiny_model import TINY_OVERRIDES
 CATEGORIES = ("chair", "table")
 VIEWS = 3
 

@@ -6,16 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-TINY = {
-    "depth.input_size": 32,
-    "depth.width": 0.0625,
-    "depth.center_hidden": 8,
-    "completion.grid_k": 16,
-    "completion.width": 0.0625,
-    "completion.num_keypoints": 16,
-    "completion.num_points": 64,
-    "completion.folding_hidden": [16, 16],
-}
+from tiny_model import TINY_OVERRIDES
+
+# the depth + grid-completion part: the reconstruct path builds no baseline
+TINY = {k: v for k, v in TINY_OVERRIDES.items() if k.startswith(("depth.", "completion."))}
 TINY_S = 32
 TINY_N = 64
 
