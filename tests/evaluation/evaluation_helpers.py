@@ -11,6 +11,7 @@ import dataclasses
 from pathlib import Path
 
 from tiny_model import TINY_OVERRIDES
+
 CATEGORIES = ("chair", "table")
 VIEWS = 3
 
