@@ -44,6 +44,7 @@ class TrainConfig:
     val_items: int = 0  # validate on the first this many val items; 0 = the whole val split
     log_every: int = 20  # write a training record to log.jsonl every this many steps
     checkpoint_every_s: float = 300.0  # wall-clock seconds between periodic last.pt writes
+    max_minutes: float = 0.0  # stop early once this many minutes of training wall clock are spent (summed over resumes); 0 = off
     loss_weights: dict[str, float] = field(default_factory=dict)  # overrides of the stage's LossWeights fields
     num_workers: int = 0  # DataLoader worker processes (0 = load in the training process)
     preload: str = "memory"  # memory (decode all now) | memmap (decode once to DATA/cache) | lazy
@@ -71,6 +72,8 @@ class TrainConfig:
             raise ValueError(f"lr must be > 0, got {self.lr}")
         if self.grad_clip < 0:
             raise ValueError(f"grad_clip must be >= 0, got {self.grad_clip}")
+        if self.max_minutes < 0:
+            raise ValueError(f"max_minutes must be >= 0 (0 = no time limit), got {self.max_minutes}")
         if not self.checkpoint_every_s > 0:
             raise ValueError(f"checkpoint_every_s must be > 0, got {self.checkpoint_every_s}")
         if self.lr_schedule not in LR_SCHEDULES:

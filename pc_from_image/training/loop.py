@@ -366,6 +366,7 @@ class _Run:
             "rng": capture_rng(),
             "metrics": metrics,
             "world_size": self.ctx.world_size,
+            "train_seconds": self.train_seconds(),
         }
 
     def _save(self, name: str, metrics: dict[str, Any]) -> None:
@@ -476,10 +477,12 @@ class _Run:
         window_time = 0.0
         last_eval = self.step if self.resumed is not None else -1
         last_save = time.monotonic()
+        self._clock_start = time.monotonic()
+        self._clock_before = float((self.resumed or {}).get("train_seconds", 0.0))
         if self.resumed is None and self._validate_at_start():
             val_metrics = self._validate(train_metrics)
         try:
-            while self.step < cfg.steps:
+            while self.step < cfg.steps and not self._out_of_time():
                 epoch, done = divmod(self.step, self.batches_per_epoch)
                 loader = self._loader(self.train_set, epoch_batches(self.sampler, epoch, cfg.batch_size, done), epoch)
                 t0 = time.perf_counter()
@@ -511,6 +514,8 @@ class _Run:
                         last_save = time.monotonic()
                     if self.step >= cfg.steps:
                         break
+                    if self._out_of_time():
+                        break
                     t0 = time.perf_counter()
         except KeyboardInterrupt:
             if not ctx.distributed and self.step > 0:
@@ -522,9 +527,22 @@ class _Run:
             val_metrics = self._validate(train_metrics)
         metrics = self._metrics(train_metrics, val_metrics)
         self._save(LAST, metrics)
-        self.log.write({"event": "end", "step": self.step, "best": self.best})
+        end = {"event": "end", "step": self.step, "best": self.best, "train_seconds": round(self.train_seconds(), 1)}
+        if self.step < cfg.steps:
+            end["stopped"] = f"max_minutes {cfg.max_minutes} reached before step {cfg.steps}"
+        self.log.write(end)
         progress.stop()
         return TrainResult(self.step, self.out, self.model, metrics, ctx.rank, ctx.world_size)
+
+    def train_seconds(self) -> float:
+        """Wall-clock seconds this run has trained for, including the runs it resumed."""
+        start = getattr(self, "_clock_start", None)
+        before = getattr(self, "_clock_before", float((self.resumed or {}).get("train_seconds", 0.0)))
+        return before + (time.monotonic() - start if start is not None else 0.0)
+
+    def _out_of_time(self) -> bool:
+        # Checked between steps so a budgeted run always ends on a whole step, validated and saved.
+        return bool(self.cfg.max_minutes) and self.train_seconds() >= self.cfg.max_minutes * 60.0
 
     def _metrics(self, train_metrics: dict[str, float], val_metrics: dict[str, float] | None) -> dict[str, Any]:
         return {"train": dict(train_metrics), "val": dict(val_metrics) if val_metrics else None, "best": dict(self.best)}

@@ -87,3 +87,25 @@ def test_resume_refusals(runs, tiny_data, tiny_overrides, tmp_path):
         train(TrainConfig(stage="depth", out=str(root / "full"), resume=True, **base))
     with pytest.raises(CheckpointError, match=r"depth\.width \(0\.0625 vs 0\.125\)"):
         train(TrainConfig(stage="joint", out=str(root / "full"), resume=True, **{**base, "overrides": {**tiny_overrides, "depth.width": 0.125}}))
+
+
+def test_max_minutes_stops_on_a_whole_step_and_resume_keeps_the_spent_budget(tiny_data, tiny_overrides, tmp_path):
+    common = dict(stage="joint", data=str(tiny_data), overrides=tiny_overrides, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False)
+    budget = 1e-6  # minutes: spent after the first step
+    result = train(TrainConfig(out=str(tmp_path / "run"), steps=50, max_minutes=budget, **common))
+    assert result.step == 1
+    ckpt = load_checkpoint(tmp_path / "run" / "last.pt")
+    assert ckpt["step"] == 1 and ckpt["train_seconds"] > 0
+    end = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()][-1]
+    assert end["event"] == "end" and "max_minutes" in end["stopped"]
+    # The budget is summed over resumes: a resumed run that has already spent it trains no further.
+    again = train(TrainConfig(out=str(tmp_path / "run"), steps=50, max_minutes=budget, resume=True, **common))
+    assert again.step == 1
+    # Without a limit the same run goes on to its step count.
+    free = train(TrainConfig(out=str(tmp_path / "run"), steps=3, resume=True, **common))
+    assert free.step == 3
+
+
+def test_max_minutes_must_not_be_negative():
+    with pytest.raises(ValueError, match="max_minutes must be >= 0"):
+        TrainConfig(stage="joint", data="d", out="o", max_minutes=-1).validate()
