@@ -22,10 +22,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[bench]'
-	$(BIN)/python bench/metrics.py
-	$(BIN)/python bench/encoding.py
-	$(BIN)/python bench/synth.py
-	$(BIN)/python bench/train.py
+	$(BIN)/python -m bench
 
 clean-venv:
 	rm -rf $(VENV)

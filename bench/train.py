@@ -7,7 +7,8 @@
 Each stage runs the real training step of pc_from_image.training.loop (data loading, forward,
 the stage's losses, backward, Adam) on a small procedural data set rendered at the preset's input
 size into a temporary folder. Target: >= 8 samples/s in the joint stage of the cpu preset on 2 cores.
-Prints a JSON report, then markdown tables.
+Prints a JSON report, then markdown tables. `python -m bench --only train,sizes` runs the same
+steps (data_rows, stage_rows, size_rows) into docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -15,33 +16,29 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
-import platform
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+if __package__ in (None, ""):  # run as a script: the repo root, not bench/, goes first on sys.path
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
+
 import torch
+
+from bench.machine import machine
 
 STAGES = ("depth", "completion", "joint", "psgn", "pcn")
 JOINT_TARGET = 8.0
 
 
-def machine(threads: int) -> dict:
-    model = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo") as f:
-            model = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    gpu = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
-    return {"cpu": model, "cores": os.cpu_count(), "torch_threads": threads, "load_1min": load, "gpu": gpu, "torch": torch.__version__}
+def machine_with_gpu(threads: int) -> dict:
+    return {**machine(threads), "gpu": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None}
 
 
-def make_data(root: Path, size: int, objects: int, views: int) -> Path:
+def make_data(root: Path, size: int, objects: int, views: int, workers: int = 1) -> Path:
+    """Render `objects` per category of 4 categories x `views` at `size` px into root (all train)."""
     from pc_from_image.data.config import SplitConfig, SynthConfig
     from pc_from_image.data.synth import synthesize
 
@@ -53,24 +50,44 @@ def make_data(root: Path, size: int, objects: int, views: int) -> Path:
         camera=dataclasses.replace(base.camera, views=views),
         split=SplitConfig(train=1.0, val=0.0, rule="sorted"),
     )
-    synthesize(root, cfg, workers=1)
+    synthesize(root, cfg, workers=workers)
     return root
 
 
-def time_stage(stage: str, data: Path, out: Path, preset: str, batch: int, warmup: int, steps: int, device: str, amp: bool) -> dict:
+def time_stage(stage: str, data: Path, out: Path, preset: str, batch: int, warmup: int, steps: int, device: str, amp: bool,
+               budget_s: float | None = None) -> dict:
+    """Time `steps` real training steps after `warmup` ones; budget_s stops the timed steps early
+    once that many seconds are spent on them (never before 2 timed steps)."""
     from pc_from_image.training.config import TrainConfig
     from pc_from_image.training.distributed import setup_distributed
     from pc_from_image.training.loop import _Run, epoch_batches, to_device
 
     cfg = TrainConfig(stage=stage, data=str(data), out=str(out), preset=preset, batch_size=batch, steps=10**6, device=device, amp=amp, progress=False).validate()
+    cuda = device != "cpu" and torch.cuda.is_available()
+    if cuda:
+        torch.cuda.reset_peak_memory_stats()
     run = _Run(cfg, setup_distributed(device), None)
     run._build()
     run._data()
     fetch, step, cpu = [], [], []
     epoch = 0
-    while len(step) < warmup + steps:
-        loader = iter(run._loader(run.train_set, epoch_batches(run.sampler, epoch, batch), epoch))
-        while len(step) < warmup + steps:
+    timed_since = None
+
+    def _more() -> bool:
+        if len(step) >= warmup + steps:
+            return False
+        if budget_s is None or timed_since is None or len(step) < warmup + 2:
+            return True
+        return time.perf_counter() - timed_since < budget_s
+
+    while _more():
+        batches = epoch_batches(run.sampler, epoch, batch)
+        if not batches:
+            raise ValueError(f"{data}: no full batch of {batch} samples in an epoch; render more views or lower the batch")
+        loader = iter(run._loader(run.train_set, batches, epoch))
+        while _more():
+            if len(step) == warmup and timed_since is None:
+                timed_since = time.perf_counter()
             t0 = time.perf_counter()
             c0 = time.process_time()
             try:
@@ -100,6 +117,7 @@ def time_stage(stage: str, data: Path, out: Path, preset: str, batch: int, warmu
         "samples_per_s_if_unshared": batch * len(c) * threads / sum(c),
         "timed_steps": len(s),
         "trained_parameters": sum(p.numel() for p in run.params),
+        "peak_gpu_mb": torch.cuda.max_memory_allocated() / 2**20 if cuda else None,
     }
 
 
@@ -130,6 +148,71 @@ def preset_sizes(preset: str, tmp: Path) -> dict:
         name = {"joint": "pipeline (grid)", "pcn": "pipeline (pcn)", "psgn": "psgn"}[stage]
         out[name] = {"parameters": counts, "checkpoint_mb_weights": weights / 1e6, "checkpoint_mb_with_adam": full / 1e6}
         del model, opt
+    return out
+
+
+HARNESS_PRESET = "cpu"
+
+
+def harness_data(ctx) -> Path:
+    """The rendered set the harness's training units share (ctx.scratch/train_data)."""
+    return ctx.scratch / "train_data"
+
+
+def data_rows(ctx) -> list[dict]:
+    """Harness unit: render the tiny training set once for the stage units (cpu preset size)."""
+    from bench.rows import make_row
+    from pc_from_image.config import get_preset
+
+    ctx.torch()
+    size = get_preset(HARNESS_PRESET).depth.input_size
+    objects, views = (1, 2) if ctx.quick else (3, 4)
+    t = time.perf_counter()
+    make_data(harness_data(ctx), size, objects=objects, views=views)
+    seconds = time.perf_counter() - t
+    n = 4 * objects * views
+    return [make_row("train.data_s", f"render the training set ({n} views at {size} px, 1 worker)", seconds, "s", ctx.threads,
+                     notes="setup of the stage rows below, not a target")]
+
+
+def stage_rows(ctx, stage: str) -> list[dict]:
+    """Harness unit: samples/s of one training stage (time_stage) on the set data_rows rendered."""
+    from bench.rows import make_row
+    from bench.measure import self_peak_rss_mb
+
+    ctx.torch()
+    data = harness_data(ctx)
+    if not data.is_dir():
+        raise FileNotFoundError(f"{data}: no training set; run the train:data unit first")
+    batch, warmup, steps = (2, 0, 2) if ctx.quick else (8, 2, 10)
+    r = time_stage(stage, data, ctx.scratch / f"run-{stage}", HARNESS_PRESET, batch, warmup, steps, "cpu", False)
+    notes = (f"{HARNESS_PRESET} preset, batch {batch}; ms/step {r['ms_per_step_median']:.0f} (data {r['data_ms_per_step_median']:.0f}, "
+             f"compute {r['compute_ms_per_step_median']:.0f}); {r['cpu_s_per_sample']:.3f} CPU s/sample; "
+             f"{r['trained_parameters'] / 1e6:.2f} M trained params")
+    return [make_row(f"train.{stage}.samples_per_s", f"{stage} stage", r["samples_per_s"], "samples/s", ctx.threads,
+                     repeats=r["timed_steps"], notes=notes, extra=r, peak_rss_mb=self_peak_rss_mb(),
+                     peak_scope="peak RSS of the bench process (model, Adam state, data loading)")]
+
+
+def size_rows(ctx) -> list[dict]:
+    """Harness unit: parameters and checkpoint sizes per preset (quick: the cpu preset only)."""
+    from bench.rows import make_row
+
+    ctx.torch()
+    out = []
+    for preset in ("cpu",) if ctx.quick else ("cpu", "paper"):
+        tmp = ctx.scratch / f"sizes-{preset}"
+        tmp.mkdir(parents=True, exist_ok=True)
+        for net, r in preset_sizes(preset, tmp).items():
+            key = {"pipeline (grid)": "pipeline", "pipeline (pcn)": "pcn", "psgn": "psgn"}[net]
+            parts = ", ".join(f"{k} {v / 1e6:.2f} M" for k, v in r["parameters"].items() if k != "total")
+            out.append(make_row(f"sizes.{preset}.{key}.params_m", f"{preset}: {net}, parameters", r["parameters"]["total"] / 1e6, "M", ctx.threads,
+                                notes=parts, extra=r["parameters"]))
+            paper = "; the paper reports 180 MB for its model" if (preset, key) == ("paper", "pipeline") else ""
+            out.append(make_row(f"sizes.{preset}.{key}.checkpoint_mb", f"{preset}: {net}, checkpoint (fp32 weights)", r["checkpoint_mb_weights"], "MB",
+                                ctx.threads, notes=f"{r['checkpoint_mb_with_adam']:.1f} MB with Adam state{paper}"))
+        for f in tmp.iterdir():
+            f.unlink()
     return out
 
 
@@ -169,7 +252,7 @@ def main() -> None:
         "amp": args.amp,
         "device": args.device,
         "warmup_steps": warmup,
-        "machine": machine(torch.get_num_threads()),
+        "machine": machine_with_gpu(torch.get_num_threads()),
         "data_seconds": data_s,
         "stages": timings,
         "presets": sizes,

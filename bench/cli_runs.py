@@ -1,0 +1,135 @@
+"""The `pcfi` command as a user runs it, each run a fresh process: `pcfi --help`, one photo from a
+cold start to files written, and a folder of photos (I/O included).
+
+Wall time is from spawning the process to its exit (bench/measure.py); peak memory is the peak
+RSS of that pcfi process (os.wait4). Inputs are examples/ (photos + masks) and the shipped
+weights/pcfi-cpu-synth13.pt; outputs go to the harness's scratch folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import statistics
+import sys
+from pathlib import Path
+
+from bench.machine import REPO
+from bench.measure import Measured, run_measured
+from bench.rows import make_row
+
+EXAMPLES = REPO / "examples"
+WEIGHTS = REPO / "weights" / "pcfi-cpu-synth13.pt"
+SCOPE = "peak RSS of the pcfi process (os.wait4), largest over the runs"
+
+
+def pcfi_command() -> list[str]:
+    """The installed `pcfi` script beside this interpreter, else `python -m pc_from_image`."""
+    script = Path(sys.executable).with_name("pcfi")
+    return [str(script)] if script.is_file() else [sys.executable, "-m", "pc_from_image"]
+
+
+def child_env(threads: int) -> dict:
+    """The environment of every pcfi run: torch / OpenMP threads pinned to the harness's setting."""
+    env = dict(os.environ)
+    env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
+    env.pop("PCFI_WEIGHTS", None)
+    return env
+
+
+def example_photos() -> list[Path]:
+    """examples/*.jpg that have a mask in examples/masks/ (sorted)."""
+    photos = [p for p in sorted(EXAMPLES.glob("*.jpg")) if (EXAMPLES / "masks" / f"{p.stem}.png").is_file()]
+    if not photos:
+        raise FileNotFoundError(f"{EXAMPLES}: no photo with a mask in masks/")
+    return photos
+
+
+def _checked(m: Measured, what: str) -> Measured:
+    if m.returncode != 0:
+        raise RuntimeError(f"{what} exited {m.returncode}{' (timed out)' if m.timed_out else ''}: {m.output[-800:]}")
+    return m
+
+
+def help_rows(ctx) -> list[dict]:
+    """`pcfi --help` wall time: median of 5 fresh processes (quick: 2)."""
+    runs = [_checked(run_measured(pcfi_command() + ["--help"], cwd=REPO, env=child_env(ctx.threads), timeout_s=60), "pcfi --help")
+            for _ in range(2 if ctx.quick else 5)]
+    walls = [m.wall_s for m in runs]
+    return [make_row("cold_start.help_s", "pcfi --help", statistics.median(walls), "s", ctx.threads, repeats=len(runs),
+                     notes=f"min {min(walls):.3f} s, max {max(walls):.3f} s", peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE)]
+
+
+def reconstruct_cmd(inputs: Path, out: Path) -> list[str]:
+    return pcfi_command() + ["reconstruct", str(inputs), "--out", str(out), "--weights", str(WEIGHTS), "--device", "cpu"]
+
+
+def one_image_rows(ctx) -> list[dict]:
+    """`pcfi reconstruct examples/<photo> --out tmp`, cold process to files written: median of 3 (quick: 1)."""
+    photos = example_photos()
+    photo = next((p for p in photos if p.stem == "chair"), photos[0])  # the README demo's photo
+    runs = []
+    for r in range(1 if ctx.quick else 3):
+        out = ctx.scratch / f"one-{r}"
+        m = _checked(run_measured(reconstruct_cmd(photo, out), cwd=REPO, env=child_env(ctx.threads), timeout_s=300), "pcfi reconstruct")
+        if not (out / f"{photo.stem}.json").is_file():
+            raise RuntimeError(f"pcfi reconstruct {photo} wrote no sidecar into {out}")
+        runs.append(m)
+        shutil.rmtree(out, ignore_errors=True)
+    walls = [m.wall_s for m in runs]
+    return [make_row("cold_start.one_image_s", f"pcfi reconstruct {photo.relative_to(REPO)} (cold process, files written)",
+                     statistics.median(walls), "s", ctx.threads, repeats=len(runs),
+                     notes=f"weights {WEIGHTS.relative_to(REPO)}; mask examples/masks/{photo.stem}.png; --device cpu",
+                     peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE)]
+
+
+def make_folder(root: Path, count: int) -> Path:
+    """root/img_000.jpg ... with root/masks/img_000.png: the example photos (EXIF kept) and masks, cycled."""
+    photos = example_photos()
+    (root / "masks").mkdir(parents=True, exist_ok=True)
+    for i in range(count):
+        src = photos[i % len(photos)]
+        shutil.copyfile(src, root / f"img_{i:03d}.jpg")
+        shutil.copyfile(EXAMPLES / "masks" / f"{src.stem}.png", root / "masks" / f"img_{i:03d}.png")
+    return root
+
+
+def sidecar_seconds(out: Path) -> tuple[int, float]:
+    """(sidecars found, sum of their prepare + inference + write seconds)."""
+    n, total = 0, 0.0
+    for path in out.rglob("*.json"):
+        timings = json.loads(path.read_text()).get("timings_s")
+        if timings:
+            n += 1
+            total += sum(float(timings.get(k, 0.0)) for k in ("prepare", "inference", "write"))
+    return n, total
+
+
+def folder_rows(ctx) -> list[dict]:
+    """`pcfi reconstruct FOLDER --out tmp` on 100 photos (quick: 8, one batch): images/s from the whole
+    command's wall time, and from the sidecars' per-photo seconds (no process start, imports or
+    model load). Median of 3 runs (quick: 1)."""
+    count = 8 if ctx.quick else 100
+    folder = make_folder(ctx.scratch / f"folder{count}", count)
+    walls, inner, runs = [], [], []
+    for r in range(1 if ctx.quick else 3):
+        out = ctx.scratch / f"folder-out-{r}"
+        m = _checked(run_measured(reconstruct_cmd(folder, out), cwd=REPO, env=child_env(ctx.threads), timeout_s=900), "pcfi reconstruct FOLDER")
+        n, seconds = sidecar_seconds(out)
+        if n != count:
+            raise RuntimeError(f"pcfi reconstruct {folder} wrote {n} sidecars for {count} photos")
+        walls.append(m.wall_s)
+        inner.append(seconds)
+        runs.append(m)
+        shutil.rmtree(out, ignore_errors=True)
+    wall, per_photo = statistics.median(walls), statistics.median(inner)
+    common = dict(repeats=len(runs), peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE)
+    batch = "default --batch-size 8"
+    return [
+        make_row("folder.img_per_s", f"pcfi reconstruct FOLDER ({count} photos), whole command", count / wall, "img/s", ctx.threads,
+                 notes=f"wall {wall:.2f} s incl. start-up, model load, I/O; {batch}", **common),
+        make_row("folder.img_per_s_no_load", f"same, excluding start-up and model load", count / per_photo, "img/s", ctx.threads,
+                 notes=f"from the sidecars: sum of prepare + inference + write = {per_photo:.2f} s; "
+                       f"start-up + load + job scan = {wall - per_photo:.2f} s", **common),
+    ]
