@@ -39,6 +39,8 @@ def evaluate(
     tau: float = typer.Option(0.01, "--tau", help="F-score threshold in the protocol's unit (0.01 = 1 %).", metavar="TAU"),
     emd_points: int = typer.Option(1024, "--emd-points", help="Points per cloud for the exact EMD (seeded resampling).", metavar="P"),
     workers: int = typer.Option(0, "--workers", help="Threads for the per-view metrics; 0 = one per CPU core.", metavar="T"),
+    depth_noise_psnr: float = typer.Option(None, "--depth-noise-psnr", help="Ablation: Gaussian noise at this PSNR (dB) on the predicted depth.", show_default=False, metavar="DB"),
+    focal_scale: float = typer.Option(1.0, "--focal-scale", help="Ablation: give the pipeline fx, fy times this (1.2 = 20 % too long).", metavar="S"),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON (without per-view records) instead of tables."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar (stderr)."),
 ) -> None:
@@ -63,6 +65,8 @@ def evaluate(
             fscore_tau=tau,
             emd_points=emd_points,
             workers=workers,
+            depth_noise_psnr=depth_noise_psnr,
+            focal_scale=focal_scale,
             progress=progress,
             console=Console(stderr=True),
         )

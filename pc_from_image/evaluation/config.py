@@ -32,6 +32,8 @@ class EvalConfig:
     workers: int = 0  # threads computing per-view metrics next to the forward passes; 0 = one per CPU core
     categories: tuple[str, ...] = field(default_factory=tuple)  # categories to keep (synth only); empty = all
     pix3d_train_count: int = 3000  # Pix3D: the first this many chair records (JSON order) are train, the rest test (paper)
+    depth_noise_psnr: float | None = None  # add Gaussian noise at this PSNR (dB) to the predicted depth (evaluation.perturb); None = clean
+    focal_scale: float = 1.0  # give the pipeline fx, fy times this (1.2 = focal 20 % too long; evaluation.perturb); 1 = true focal
 
     def validate(self) -> "EvalConfig":
         """Check every field; returns self. ValueError names the field and the value."""
@@ -55,9 +57,19 @@ class EvalConfig:
                 raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
         if not (isinstance(self.fscore_tau, (int, float)) and math.isfinite(self.fscore_tau) and self.fscore_tau > 0):
             raise ValueError(f"fscore_tau must be a positive distance, got {self.fscore_tau!r}")
+        if self.depth_noise_psnr is not None and not (
+            isinstance(self.depth_noise_psnr, (int, float)) and math.isfinite(self.depth_noise_psnr)
+        ):
+            raise ValueError(f"depth_noise_psnr must be a finite number of dB (or None = no noise), got {self.depth_noise_psnr!r}")
+        if not (isinstance(self.focal_scale, (int, float)) and math.isfinite(self.focal_scale) and self.focal_scale > 0):
+            raise ValueError(f"focal_scale must be a positive number (1 = the true focal length), got {self.focal_scale!r}")
         self.weights = tuple(str(w) for w in self.weights)
         self.categories = tuple(self.categories)
         return self
+
+    def perturbed(self) -> bool:
+        """True when depth noise or a focal error is applied (evaluation.perturb)."""
+        return self.depth_noise_psnr is not None or self.focal_scale != 1.0
 
     def to_dict(self) -> dict:
         """Plain JSON-ready dict of every field."""

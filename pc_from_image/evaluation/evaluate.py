@@ -125,6 +125,13 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     proto = get_protocol(cfg.protocol)
     # Every checkpoint is opened before any work, so a bad file fails in a second, not an hour in.
     models = [load_model(w, dev) for w in cfg.weights]
+    if cfg.perturbed():
+        for (_, ckpt), path in zip(models, cfg.weights):
+            if ckpt["model_kind"] != "pipeline" or ckpt["stage"] == "depth":
+                raise ValueError(
+                    f"{path}: depth noise / focal errors need a depth-intermediation checkpoint that completes clouds, "
+                    f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale"
+                )
     sources: dict[int, ViewSource] = {}
 
     def source_for(input_size: int) -> ViewSource:
@@ -151,6 +158,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
         "samples_per_category": {c: chosen_cats.count(c) for c in categories},
         "selection": "all views of the split" if len(indices) == len(first.views) else f"{len(indices)} evenly spaced views (--limit {cfg.limit})",
         "config": cfg.to_dict(),
+        "perturbation": {"depth_noise_psnr": cfg.depth_noise_psnr, "focal_scale": cfg.focal_scale} if cfg.perturbed() else None,
     }
     result = EvalResult(header, categories)
     workers = cfg.workers or os.cpu_count() or 1
@@ -207,7 +215,12 @@ def _run_model(
     from pc_from_image.training.samples import TrainingSamples
     from pc_from_image.training.stages import StageForward
 
-    forward = StageForward(model, _FORWARD_STAGE.get(ckpt["stage"], "joint")).eval()
+    if cfg.perturbed():
+        from pc_from_image.evaluation.perturb import PerturbedForward
+
+        forward = PerturbedForward(model, cfg.depth_noise_psnr, cfg.focal_scale, seed=cfg.seed).eval()
+    else:
+        forward = StageForward(model, _FORWARD_STAGE.get(ckpt["stage"], "joint")).eval()
     samples = TrainingSamples(Subset(src.views, indices), model.config)
     loader = DataLoader(samples, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
     records: list[dict[str, Any]] = []

@@ -101,7 +101,7 @@ def header_lines(result: EvalResult) -> list[str]:
     code = f"pcfi {h['package_version']}, commit {commit['hash'][:12]}{' (modified)' if commit['dirty'] else ''}" if commit else f"pcfi {h['package_version']}, commit unknown"
     cfg = h["config"]
     gt = f"{cfg['gt_points']}" if cfg["gt_points"] else "all stored"
-    return [
+    lines = [
         f"protocol: {h['protocol']} (unit: {h['unit']})",
         f"data: {data}",
         f"samples: {h['samples']} ({h['selection']}): {counts}",
@@ -110,6 +110,11 @@ def header_lines(result: EvalResult) -> list[str]:
         f"mean = mean of the category means (headline, as in the paper); {SAMPLE_MEAN} = mean over all views",
         f"code: {code}; torch {h['torch_version']} on {h['device']}",
     ]
+    pert = h.get("perturbation")
+    if pert:
+        noise = f"Gaussian noise at {pert['depth_noise_psnr']:g} dB PSNR on the predicted depth" if pert["depth_noise_psnr"] is not None else "no depth noise"
+        lines.append(f"ablation: {noise}; focal length x {pert['focal_scale']:g} (evaluation/perturb.py)")
+    return lines
 
 
 def result_json(result: EvalResult) -> dict[str, Any]:
