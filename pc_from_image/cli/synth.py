@@ -21,6 +21,9 @@ def synth(
     workers: int = typer.Option(1, "--workers", "-j", help="Worker processes."),
     gt_points: int = typer.Option(16384, "--gt-points", help="GT surface samples per object (>= 16384)."),
     preview: bool = typer.Option(False, "--preview", help="Also write DIR/preview.png (RGB + depth per category)."),
+    overrides: list[str] = typer.Option(
+        None, "--set", help="Config field KEY=VALUE, e.g. camera.fov_range_deg=[30,40] or render.texture_probability=1 (repeatable; docs/data.md)."
+    ),
 ) -> None:
     """Render RGB, depth, mask, cameras and GT surface samples for procedural shapes."""
     import dataclasses
@@ -29,7 +32,8 @@ def synth(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
     from rich.table import Table
 
-    from pc_from_image.data.config import SynthConfig
+    from pc_from_image.data.config import SynthConfig, with_overrides
+    from pc_from_image.training.config import parse_assignments
     from pc_from_image.data.synth import default_categories, synthesize
 
     names = [c.strip() for item in (categories or []) for c in item.split(",") if c.strip()]
@@ -43,6 +47,8 @@ def synth(
             gt_points=gt_points,
             camera=dataclasses.replace(base.camera, views=views),
         )
+        if overrides:
+            cfg = with_overrides(cfg, parse_assignments(overrides, "--set"))
         known = default_categories()
     except ValueError as exc:
         raise fail(str(exc)) from None

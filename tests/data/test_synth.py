@@ -176,3 +176,37 @@ def test_cli_synth_with_the_procedural_shapes(tmp_path):
     assert res.exit_code == 0 and "0 / 2" in res.output
     bad = CliRunner().invoke(app, ["synth", "--out", str(out), "--categories", "boat"])
     assert bad.exit_code == 2 and "unknown" in bad.output
+
+
+def test_with_overrides_sets_nested_fields_and_names_bad_keys():
+    from pc_from_image.data.config import SynthConfig, with_overrides
+
+    cfg = with_overrides(SynthConfig(), {"camera.fov_range_deg": [66, 80], "render.texture_probability": 1, "seed": 5})
+    assert cfg.camera.fov_range_deg == (66, 80) and cfg.render.texture_probability == 1 and cfg.seed == 5
+    assert SynthConfig().camera.fov_range_deg == (48.0, 58.0)  # defaults untouched
+    for bad, match in [
+        ({"camera.fov": [1, 2]}, "camera has no field 'fov'"),
+        ({"lens.x": 1}, "synth config has no field 'lens'"),
+        ({"camera": 1}, "names a section"),
+        ({"camera.fov_range_deg": 40}, "expected a value like"),
+        ({"render.texture_probability": "high"}, "expected a value like"),
+        ({"render.texture_probability": 2.0}, "probabilities"),  # the config's own range check
+    ]:
+        with pytest.raises(ValueError, match=match):
+            with_overrides(SynthConfig(), bad)
+
+
+def test_cli_synth_set_reaches_the_manifest(tmp_path):
+    from typer.testing import CliRunner
+
+    from pc_from_image.cli.app import app
+
+    out = tmp_path / "shifted"
+    args = ["synth", "--out", str(out), "-n", "1", "--views", "1", "--size", "32", "--categories", "chair",
+            "--set", "camera.fov_range_deg=[66,80]", "--set", "render.background_kinds=[\"noise\"]", "--set", "render.background_weights=[1]"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    m = read_manifest(out)
+    assert m["config"]["camera"]["fov_range_deg"] == [66, 80] and m["config"]["render"]["background_kinds"] == ["noise"]
+    bad = CliRunner().invoke(app, ["synth", "--out", str(tmp_path / "x"), "--set", "camera.zoom=2"])
+    assert bad.exit_code == 2 and "camera has no field 'zoom'" in bad.output
