@@ -84,6 +84,7 @@ class CompletionConfig:
     num_points: int = 1024  # N = m * u^2 output points
     folding_hidden: tuple[int, ...] = (512, 512)  # hidden widths of each of the two folding MLPs
     patch_scale: float = 0.05  # half-extent of the fixed 2D patch grid, in object units
+    max_encoded_points: int = 0  # nearest-neighbour search of the encoding among at most this many evenly spaced partial points; 0 = all
 
     def validate(self) -> None:
         levels = len(self.conv_channels)
@@ -113,6 +114,8 @@ class CompletionConfig:
             raise ValueError(
                 f"completion.num_keypoints must be in [1, k^3={self.grid_k**3}], got {self.num_keypoints}"
             )
+        if self.max_encoded_points < 0:
+            raise ValueError(f"completion.max_encoded_points must be >= 0 (0 = all points), got {self.max_encoded_points}")
         if self.patch_u <= 0:
             raise ValueError(f"completion.patch_u must be positive, got {self.patch_u}")
         if self.num_points != self.num_keypoints * self.patch_u**2:

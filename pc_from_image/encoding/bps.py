@@ -118,28 +118,48 @@ def _check_points(points: torch.Tensor, valid: torch.Tensor | None) -> None:
             raise ValueError(f"valid must be a bool tensor of shape {tuple(points.shape[:2])}, got {got}")
 
 
+def search_candidates(valid_index: np.ndarray, max_points: int) -> np.ndarray:
+    """At most max_points evenly spaced entries of valid_index (all of them when max_points is 0).
+
+    valid_index: (V,) int64 indices of a cloud's valid points, in pixel (raster) order, so evenly
+    spaced entries cover the whole silhouette. Returns (min(V, max_points),) int64, sorted.
+    """
+    if max_points < 0:
+        raise ValueError(f"max_points must be >= 0 (0 = all points), got {max_points}")
+    n = valid_index.size
+    if max_points == 0 or n <= max_points:
+        return valid_index
+    return valid_index[np.linspace(0, n - 1, max_points).round().astype(np.int64)]
+
+
 def bps_nearest_indices(
-    points: torch.Tensor, k: int = 32, valid: torch.Tensor | None = None, workers: int = 1
+    points: torch.Tensor, k: int = 32, valid: torch.Tensor | None = None, workers: int | None = None, max_points: int = 0
 ) -> torch.Tensor:
     """Nearest input point of every grid point, without gradient.
 
     points: (B, N, 3) in the object frame; valid: (B, N) bool or None (all valid); invalid points are
-    never chosen. Returns (B, k^3) int64 indices into N, on points.device. Ties go to whichever point
-    scipy's cKDTree reports first. Raises ValueError for a cloud with no valid point or a non-finite
+    never chosen. max_points > 0 searches only that many evenly spaced valid points of each cloud
+    (search_candidates: the query cost grows with the cloud, and a 128^2 depth map back-projects to
+    up to ~5 000 points). workers: threads of the cKDTree query; None = torch's intra-op thread count.
+    Returns (B, k^3) int64 indices into N, on points.device. Ties go to whichever point scipy's
+    cKDTree reports first. Raises ValueError for a cloud with no valid point or a non-finite
     valid coordinate.
     """
     _check_points(points, valid)
+    if workers is None:
+        workers = torch.get_num_threads()
     grid = _grid_np(k)
     pts = points.detach().to("cpu").numpy()
     vmask = None if valid is None else valid.detach().to("cpu").numpy()
     out = np.empty((pts.shape[0], grid.shape[0]), dtype=np.int64)
     for b in range(pts.shape[0]):
-        if vmask is None:
+        if vmask is None and not max_points:
             cloud, keep = pts[b], None
         else:
-            keep = np.flatnonzero(vmask[b])
+            keep = np.flatnonzero(vmask[b]) if vmask is not None else np.arange(pts.shape[1])
             if keep.size == 0:
                 raise ValueError(f"cloud {b} has no valid point; bps_encode needs at least one per cloud")
+            keep = search_candidates(keep, max_points)
             cloud = pts[b][keep]
         if not np.isfinite(cloud).all():
             raise ValueError(f"cloud {b} has a NaN or inf coordinate among its valid points")
@@ -178,15 +198,17 @@ def bps_encode(
     valid: torch.Tensor | None = None,
     *,
     return_indices: bool = False,
-    workers: int = 1,
+    workers: int | None = None,
+    max_points: int = 0,
 ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
     """Grid BPS encoding (paper eq. 1): delta_j = nearest input point - b_j.
 
     points: (B, N, 3); valid: (B, N) bool or None. Returns delta (B, k^3, 3) in points' dtype and
     device, differentiable w.r.t. points (gather), and with return_indices also the (B, k^3) int64
     nearest-point indices. grid_points(k) + delta recovers the chosen input points up to float rounding.
+    workers, max_points: as in bps_nearest_indices.
     """
-    idx = bps_nearest_indices(points, k, valid, workers=workers)
+    idx = bps_nearest_indices(points, k, valid, workers=workers, max_points=max_points)
     if points.device.type == "cpu" and points.dtype in (torch.float32, torch.float64):
         delta = _GatherMinusGrid.apply(points, idx, k)
     else:

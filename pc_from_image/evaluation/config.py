@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 DEVICES = ("auto", "cpu", "cuda")
+DEPTH_SOURCES = ("predicted", "gt")
 
 
 @dataclass
@@ -33,6 +34,7 @@ class EvalConfig:
     categories: tuple[str, ...] = field(default_factory=tuple)  # categories to keep (synth only); empty = all
     pix3d_train_count: int = 3000  # Pix3D: the first this many chair records (JSON order) are train, the rest test (paper)
     depth_noise_psnr: float | None = None  # add Gaussian noise at this PSNR (dB) to the predicted depth (evaluation.perturb); None = clean
+    depth_source: str = "predicted"  # predicted (the full pipeline) | gt (oracle: complete the GT partial cloud, GT centre; isolates the completion)
     focal_scale: float = 1.0  # give the pipeline fx, fy times this (1.2 = focal 20 % too long; evaluation.perturb); 1 = true focal
 
     def validate(self) -> "EvalConfig":
@@ -63,6 +65,10 @@ class EvalConfig:
             raise ValueError(f"depth_noise_psnr must be a finite number of dB (or None = no noise), got {self.depth_noise_psnr!r}")
         if not (isinstance(self.focal_scale, (int, float)) and math.isfinite(self.focal_scale) and self.focal_scale > 0):
             raise ValueError(f"focal_scale must be a positive number (1 = the true focal length), got {self.focal_scale!r}")
+        if self.depth_source not in DEPTH_SOURCES:
+            raise ValueError(f"depth_source must be one of {DEPTH_SOURCES}, got {self.depth_source!r}")
+        if self.depth_source == "gt" and self.perturbed():
+            raise ValueError("depth_source 'gt' uses the ground-truth depth and camera: it cannot be combined with depth noise or a focal error")
         self.weights = tuple(str(w) for w in self.weights)
         self.categories = tuple(self.categories)
         return self

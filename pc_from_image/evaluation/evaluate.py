@@ -125,12 +125,12 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     proto = get_protocol(cfg.protocol)
     # Every checkpoint is opened before any work, so a bad file fails in a second, not an hour in.
     models = [load_model(w, dev) for w in cfg.weights]
-    if cfg.perturbed():
+    if cfg.perturbed() or cfg.depth_source == "gt":
         for (_, ckpt), path in zip(models, cfg.weights):
             if ckpt["model_kind"] != "pipeline" or ckpt["stage"] == "depth":
                 raise ValueError(
-                    f"{path}: depth noise / focal errors need a depth-intermediation checkpoint that completes clouds, "
-                    f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale"
+                    f"{path}: depth noise, focal errors and GT depth need a depth-intermediation checkpoint that completes clouds, "
+                    f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale / --depth-source gt"
                 )
     sources: dict[int, ViewSource] = {}
 
@@ -158,6 +158,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
         "samples_per_category": {c: chosen_cats.count(c) for c in categories},
         "selection": "all views of the split" if len(indices) == len(first.views) else f"{len(indices)} evenly spaced views (--limit {cfg.limit})",
         "config": cfg.to_dict(),
+        "depth_source": cfg.depth_source,
         "perturbation": {"depth_noise_psnr": cfg.depth_noise_psnr, "focal_scale": cfg.focal_scale} if cfg.perturbed() else None,
     }
     result = EvalResult(header, categories)
@@ -172,7 +173,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
                 names.append(name)
                 task = bar.add(name, len(indices))
                 records = _run_model(model, ckpt, src, indices, cfg, dev, pool, lambda n, t=task: bar.advance(t, n))
-                measured = _measured(ckpt)
+                measured = POINT_KEYS if cfg.depth_source == "gt" else _measured(ckpt)
                 result.methods.append(
                     MethodResult(
                         name=name,
@@ -219,6 +220,8 @@ def _run_model(
         from pc_from_image.evaluation.perturb import PerturbedForward
 
         forward = PerturbedForward(model, cfg.depth_noise_psnr, cfg.focal_scale, seed=cfg.seed).eval()
+    elif cfg.depth_source == "gt":
+        forward = StageForward(model, "completion").eval()  # GT partial cloud and GT centre, as in the completion stage
     else:
         forward = StageForward(model, _FORWARD_STAGE.get(ckpt["stage"], "joint")).eval()
     samples = TrainingSamples(Subset(src.views, indices), model.config)

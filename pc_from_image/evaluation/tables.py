@@ -110,6 +110,8 @@ def header_lines(result: EvalResult) -> list[str]:
         f"mean = mean of the category means (headline, as in the paper); {SAMPLE_MEAN} = mean over all views",
         f"code: {code}; torch {h['torch_version']} on {h['device']}",
     ]
+    if h.get("depth_source") == "gt":
+        lines.append("depth source: ground truth (oracle: the completion network on the GT partial cloud and GT centre)")
     pert = h.get("perturbation")
     if pert:
         noise = f"Gaussian noise at {pert['depth_noise_psnr']:g} dB PSNR on the predicted depth" if pert["depth_noise_psnr"] is not None else "no depth noise"

@@ -56,7 +56,8 @@ class DepthIntermediationNet(nn.Module):
             valid = torch.ones(partial.shape[:2], dtype=torch.bool, device=partial.device)
         if self.config.completion_kind == "pcn":
             return self.completion(partial, valid)
-        encoding = bps_encode(partial, self.config.completion.grid_k, valid)
+        cc = self.config.completion
+        encoding = bps_encode(partial, cc.grid_k, valid, max_points=cc.max_encoded_points)
         out = self.completion(encoding)
         out["encoding"] = encoding
         return out

@@ -12,6 +12,7 @@ from pc_from_image.encoding.bps import (
     grid_coordinates,
     grid_points,
     grid_to_volume,
+    search_candidates,
     volume_to_grid,
 )
 
@@ -156,3 +157,42 @@ def test_half_precision_takes_the_torch_gather_path_with_the_same_result():
     assert d16.dtype == torch.float16
     torch.testing.assert_close(d16.float(), d32, rtol=0, atol=2e-3)
     assert (i16 == i32).float().mean() > 0.9  # half rounding may flip near-ties only
+
+
+def test_search_candidates_are_evenly_spaced_and_keep_small_clouds_whole():
+    idx = np.arange(10, 110, dtype=np.int64)  # 100 valid indices
+    assert np.array_equal(search_candidates(idx, 0), idx)
+    assert np.array_equal(search_candidates(idx, 100), idx) and np.array_equal(search_candidates(idx, 500), idx)
+    sub = search_candidates(idx, 5)
+    assert np.array_equal(sub, [10, 35, 60, 84, 109])  # first and last kept, even steps of 99/4
+    assert len(np.unique(search_candidates(idx, 99))) == 99
+    with pytest.raises(ValueError, match="max_points must be >= 0"):
+        search_candidates(idx, -1)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_max_points_equals_a_double_loop_over_the_candidates(workers):
+    rng = np.random.default_rng(5)
+    k, n, m = 4, 40, 7
+    pts = rng.uniform(-1, 1, size=(2, n, 3))
+    valid = rng.random((2, n)) < 0.6
+    idx = bps_nearest_indices(torch.tensor(pts), k, torch.tensor(valid), workers=workers, max_points=m)
+    grid = grid_points(k, dtype=torch.float64).numpy()
+    for b in range(2):
+        cand = search_candidates(np.flatnonzero(valid[b]), m)
+        assert len(cand) == m
+        for j, g in enumerate(grid):
+            want = cand[np.argmin(((pts[b, cand] - g) ** 2).sum(1))]
+            assert idx[b, j].item() == want  # an index into the full cloud, among the candidates
+    # Without a valid mask the candidates are spread over all N points.
+    full = bps_nearest_indices(torch.tensor(pts), k, None, max_points=m)
+    assert set(full[0].tolist()) <= set(search_candidates(np.arange(n), m).tolist())
+    # max_points at or above the valid count changes nothing.
+    assert torch.equal(bps_nearest_indices(torch.tensor(pts), k, torch.tensor(valid), max_points=n),
+                       bps_nearest_indices(torch.tensor(pts), k, torch.tensor(valid)))
+
+
+def test_gradcheck_with_max_points():
+    rng = np.random.default_rng(2)
+    pts = torch.tensor(rng.uniform(-1, 1, size=(1, 30, 3)), requires_grad=True)
+    assert torch.autograd.gradcheck(lambda p: bps_encode(p, 2, None, max_points=6), (pts,))

@@ -120,3 +120,22 @@ def test_evaluate_applies_and_reports_the_perturbation(eval_data, weights, fast_
         evaluate([weights["psgn"]], str(eval_data), focal_scale=1.2, **kw)
     with pytest.raises(ValueError, match="focal_scale must be a positive"):
         evaluate([weights["joint"]], str(eval_data), focal_scale=0.0, **kw)
+
+
+def test_depth_source_gt_completes_the_ground_truth_partial_cloud(eval_data, weights, fast_options):
+    from pc_from_image.evaluation.evaluate import evaluate
+    from pc_from_image.evaluation.tables import header_lines
+
+    kw = dict(split="test", limit=4, batch_size=4, device="cpu", seed=0, **fast_options)
+    pred = evaluate([weights["joint"]], str(eval_data), **kw)
+    oracle = evaluate([weights["joint"], weights["pcn"]], str(eval_data), depth_source="gt", **kw)
+    assert oracle.header["depth_source"] == "gt" and any("ground truth" in line for line in header_lines(oracle))
+    for m in oracle.methods:
+        assert all(s["depth_mae"] is None and s["chamfer_l2"] is not None for s in m.samples)
+    assert [s["chamfer_l2"] for s in oracle.methods[0].samples] != [s["chamfer_l2"] for s in pred.methods[0].samples]
+    with pytest.raises(ValueError, match="not a psgn one"):
+        evaluate([weights["psgn"]], str(eval_data), depth_source="gt", **kw)
+    with pytest.raises(ValueError, match="cannot be combined"):
+        evaluate([weights["joint"]], str(eval_data), depth_source="gt", focal_scale=1.1, **kw)
+    with pytest.raises(ValueError, match="depth_source must be one of"):
+        evaluate([weights["joint"]], str(eval_data), depth_source="lidar", **kw)
