@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--data", required=True)
     ap.add_argument("--limit", type=int, default=390)
     ap.add_argument("--out", type=Path, default=Path("docs/results"))
+    ap.add_argument("--depth-source", choices=("predicted", "gt"), default="predicted", help="gt: complete the GT partial cloud (oracle)")
     args = ap.parse_args(argv)
     pairs = []
     for item in args.method:
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> None:
             ap.error(f"--method must be LABEL=CHECKPOINT, got {item!r}")
         pairs.append((label, path))
     command = "python bench/ablations/methods.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
-    result, secs = run_eval([p for _, p in pairs], args.data, args.limit)
+    result, secs = run_eval([p for _, p in pairs], args.data, args.limit, depth_source=args.depth_source)
     from pc_from_image.evaluation.outputs import write_outputs
 
     write_outputs(result, args.out / args.name)

@@ -1,0 +1,33 @@
+#!/bin/bash
+# Every evaluation behind docs/results.md; `bench/ablations/evaluate_all.sh PART...` runs the named parts
+# (main oracle encoders refinement robustness shift), no argument = all. Outputs: docs/results/.
+set -e
+cd "$(dirname "$0")/../.."
+PY=.venv/bin/python
+D=data_out/synth13
+M="$PY bench/ablations/methods.py --data $D --out docs/results"
+parts=${*:-main oracle encoders refinement robustness shift}
+for part in $parts; do
+  echo "== $part $(date -u +%T)"
+  case $part in
+    main) $M --name main --title "Depth intermediation vs PSGN (same data, PSGN given more wall clock)" --limit 390 \
+            --method "ours (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
+            --method "PSGN, 106 min=weights/psgn-cpu-synth13.pt" \
+            --method "PSGN, first 35 min (step 6000)=runs/cpu-psgn/step6000.pt" ;;
+    oracle) $M --name oracle --title "Completion alone, from the ground-truth depth (oracle)" --limit 260 --depth-source gt \
+            --method "grid 32^3=runs/cpu-norefine/last.pt" --method "grid 16^3=runs/cpu-grid16/best.pt" \
+            --method "grid 8^3=runs/cpu-grid8/best.pt" --method "PCN encoder=runs/cpu-pcn/best.pt" ;;
+    encoders) $M --name encoders --title "Grid size and PCN encoder, from predicted depth, no joint stage" --limit 260 \
+            --method "grid 32^3=runs/cpu-norefine/last.pt" --method "grid 16^3=runs/cpu-grid16/best.pt" \
+            --method "grid 8^3=runs/cpu-grid8/best.pt" --method "PCN encoder=runs/cpu-pcn/best.pt" ;;
+    refinement) $M --name refinement --title "3D-2D refinement: 250 joint steps with and without L_d + L_p" --limit 260 \
+            --method "start (pretrained, no joint)=runs/cpu-norefine/last.pt" \
+            --method "joint without L_d, L_p=runs/cpu-refine-off/last.pt" --method "joint with L_d, L_p=runs/cpu-refine-on/last.pt" ;;
+    robustness) $PY bench/ablations/robustness.py --weights weights/pcfi-cpu-synth13.pt --data $D --limit 104 --out docs/results ;;
+    shift) $PY bench/ablations/methods.py --name shift --title "Domain shift: shifted test objects before / after self-supervised fine-tuning" \
+            --data data_out/shifted --out docs/results --limit 260 \
+            --method "before (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
+            --method "fine-tuned, last=runs/ft-shifted/last.pt" ;;
+    *) echo "unknown part $part"; exit 2 ;;
+  esac
+done
