@@ -68,9 +68,12 @@ def _profile(model, batch, top: int) -> dict:
 
 
 def _cd1000(a, b) -> float:
+    import torch
+
     from pc_from_image.metrics.chamfer import chamfer_distance
 
-    return float(chamfer_distance(a.double(), b.double()).mean()) * 1000.0
+    with torch.inference_mode():
+        return float(chamfer_distance(a.double(), b.double()).mean()) * 1000.0
 
 
 def run(weights: Path, repeats: int, threads: int) -> dict:
