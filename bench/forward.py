@@ -119,6 +119,7 @@ def pipeline_rows(ctx, preset: str, weights: str | None = None) -> list[dict]:
 
         model, _ = load_model(weights, "cpu")
         prefix, label, init = "shipped", f"shipped weights ({SHIPPED.name})", "trained"
+    model.for_inference()  # as pcfi reconstruct runs it (channels-last depth network on the CPU)
     cfg = model.config
     if not hasattr(model.completion, "folding"):
         raise ValueError(f"{label}: the stage split needs the grid completion (completion_kind 'grid')")
@@ -136,7 +137,7 @@ def pipeline_rows(ctx, preset: str, weights: str | None = None) -> list[dict]:
 
     pixels = inputs[16][3]
     params = sum(p.numel() for p in model.parameters())
-    notes = (f"{init}, S={cfg.depth.input_size}, k={cfg.completion.grid_k}, N={cfg.completion.num_points}, {params / 1e6:.2f} M params; "
+    notes = (f"{init}, for_inference(), S={cfg.depth.input_size}, k={cfg.completion.grid_k}, N={cfg.completion.num_points}, {params / 1e6:.2f} M params; "
              f"partial cloud {min(pixels)}-{max(pixels)} points (mask pixels of the examples)")
     return _timed(ctx, prefix, label, fn_of_batch, heavy=preset == "paper", notes=notes, clock=clock)
 

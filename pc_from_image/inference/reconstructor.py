@@ -104,7 +104,7 @@ class Reconstructor:
                 f"stored preprocessing {stored} disagrees with its model config {model.config.preprocessing()}",
                 "the file is damaged or hand-edited; retrain",
             )
-        self.model = model
+        self.model = model.for_inference()
         self.config = model.config
         self.preprocessing = Preprocessing.from_checkpoint(stored)
         self.batch_size = int(batch_size)

@@ -84,6 +84,12 @@ class DepthNet(nn.Module):
             state = torch.load(cfg.pretrained, map_location="cpu", weights_only=True)
             load_torchvision_vgg16(self.encoder, state)
 
+    def _channels_last(self) -> bool:
+        # Set by DepthIntermediationNet.for_inference: NHWC convolutions are ~25 % faster on the CPU
+        # at batch 16 (docs/profile.md); the input must then be NHWC too.
+        w = next(self.parameters())
+        return w.dim() == 4 and w.is_contiguous(memory_format=torch.channels_last) and not w.is_contiguous()
+
     def forward(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s = self.cfg.input_size
         if image.dim() != 4 or image.shape[1:] != (3, s, s):
@@ -92,6 +98,8 @@ class DepthNet(nn.Module):
             raise ValueError(f"mask must be (B, 1, {s}, {s}), got {tuple(mask.shape)}")
         m = mask.to(image.dtype)
         x = torch.cat([image, m], dim=1) if self.cfg.mask_channel else image
+        if self._channels_last():
+            x = x.contiguous(memory_format=torch.channels_last)
         skips, x = self.encoder(x)
         code = self.center_head(x.mean(dim=(2, 3)))
         for deconv, skip in zip(self.decoder, skips[::-1]):

@@ -48,6 +48,14 @@ class DepthIntermediationNet(nn.Module):
         out.update(depth_rel=depth, center_code=code, center=center, partial=partial, partial_valid=valid)
         return out
 
+    def for_inference(self) -> "DepthIntermediationNet":
+        """Eval mode, and on the CPU the depth network in channels-last memory format (same outputs
+        up to float rounding, faster convolutions: docs/profile.md). Returns self."""
+        self.eval()
+        if next(self.parameters()).device.type == "cpu":
+            self.depth_net.to(memory_format=torch.channels_last)
+        return self
+
     def complete(self, partial: torch.Tensor, valid: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """Completion stage alone: partial (B, P, 3) object frame, valid (B, P) bool or None (all valid)."""
         if partial.dim() != 3 or partial.shape[2] != 3:

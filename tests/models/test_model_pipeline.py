@@ -101,3 +101,17 @@ def test_later_losses_reach_the_depth_network(tiny, ellipsoids, term):
     total.backward()
     assert out["depth_rel"].grad.abs().sum().item() > 0
     assert net.depth_net.encoder.convs()[0].weight.grad.abs().sum().item() > 0
+
+
+def test_for_inference_uses_channels_last_and_gives_the_same_outputs(tiny, ellipsoids):
+    torch.manual_seed(0)
+    net = DepthIntermediationNet(tiny).eval()
+    with torch.inference_mode():
+        ref = _run(net, ellipsoids)
+    assert not net.depth_net._channels_last()
+    assert net.for_inference() is net and not net.training
+    assert net.depth_net._channels_last()
+    with torch.inference_mode():
+        fast = _run(net, ellipsoids)
+    for key in ("depth_rel", "center", "points"):
+        torch.testing.assert_close(fast[key], ref[key], rtol=1e-4, atol=1e-5)
