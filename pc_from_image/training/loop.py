@@ -529,7 +529,7 @@ class _Run:
         self._save(LAST, metrics)
         end = {"event": "end", "step": self.step, "best": self.best, "train_seconds": round(self.train_seconds(), 1)}
         if self.step < cfg.steps:
-            end["stopped"] = f"max_minutes {cfg.max_minutes} reached before step {cfg.steps}"
+            end["stopped"] = f"max_minutes {getattr(cfg, 'max_minutes', 0.0)} reached before step {cfg.steps}"
         self.log.write(end)
         progress.stop()
         return TrainResult(self.step, self.out, self.model, metrics, ctx.rank, ctx.world_size)
@@ -542,7 +542,8 @@ class _Run:
 
     def _out_of_time(self) -> bool:
         # Checked between steps so a budgeted run always ends on a whole step, validated and saved.
-        return bool(self.cfg.max_minutes) and self.train_seconds() >= self.cfg.max_minutes * 60.0
+        limit = float(getattr(self.cfg, "max_minutes", 0.0))  # FinetuneConfig has no budget
+        return bool(limit) and self.train_seconds() >= limit * 60.0
 
     def _metrics(self, train_metrics: dict[str, float], val_metrics: dict[str, float] | None) -> dict[str, Any]:
         return {"train": dict(train_metrics), "val": dict(val_metrics) if val_metrics else None, "best": dict(self.best)}
