@@ -14,13 +14,13 @@ for part in $parts; do
             --method "ours (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
             --method "PSGN, 106 min=weights/psgn-cpu-synth13.pt" \
             --method "PSGN, first 35 min (step 6000)=runs/cpu-psgn/step6000.pt" ;;
-    oracle) $M --name oracle --title "Completion alone, from the ground-truth depth (oracle)" --limit 260 --depth-source gt \
+    oracle) $M --name oracle --title "Completion alone, from the ground-truth depth (oracle)" --limit 130 --depth-source gt \
             --method "grid 32^3=runs/cpu-norefine/last.pt" --method "grid 16^3=runs/cpu-grid16/best.pt" \
             --method "grid 8^3=runs/cpu-grid8/best.pt" --method "PCN encoder=runs/cpu-pcn/best.pt" ;;
-    encoders) $M --name encoders --title "Grid size and PCN encoder, from predicted depth, no joint stage" --limit 260 \
+    encoders) $M --name encoders --title "Grid size and PCN encoder, from predicted depth, no joint stage" --limit 130 \
             --method "grid 32^3=runs/cpu-norefine/last.pt" --method "grid 16^3=runs/cpu-grid16/best.pt" \
             --method "grid 8^3=runs/cpu-grid8/best.pt" --method "PCN encoder=runs/cpu-pcn/best.pt" ;;
-    refinement) $M --name refinement --title "3D-2D refinement: 250 joint steps with and without L_d + L_p" --limit 260 \
+    refinement) $M --name refinement --title "3D-2D refinement: 250 joint steps with and without L_d + L_p" --limit 130 \
             --method "start (pretrained, no joint)=runs/cpu-norefine/last.pt" \
             --method "joint without L_d, L_p=runs/cpu-refine-off/last.pt" --method "joint with L_d, L_p=runs/cpu-refine-on/last.pt" ;;
     robustness) $PY bench/ablations/robustness.py --weights weights/pcfi-cpu-synth13.pt --data $D --limit 104 --out docs/results ;;
