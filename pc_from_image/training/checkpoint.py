@@ -129,9 +129,19 @@ def config_differences(a: Any, b: Any, prefix: str = "") -> list[str]:
     return [] if a == b else [f"{prefix} ({a!r} vs {b!r})"]
 
 
+def stored_model_dict(ckpt: dict[str, Any]) -> dict[str, Any]:
+    """The checkpoint's model config as this version writes it: fields added since the checkpoint
+    was written take their defaults (so an older run still resumes), unreadable ones stay raw."""
+    stored = ckpt["config"]["model"]
+    try:
+        return ModelConfig.from_dict(stored).to_dict()
+    except ValueError:
+        return stored
+
+
 def check_model_config(ckpt: dict[str, Any], model_cfg: ModelConfig, path: str | os.PathLike[str], what: str) -> None:
     """CheckpointError naming the differing keys unless the stored model config equals ``model_cfg``."""
-    stored = ckpt["config"]["model"]
+    stored = stored_model_dict(ckpt)
     wanted = model_cfg.to_dict()
     diff = config_differences(stored, wanted)
     if diff:
@@ -173,7 +183,7 @@ def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig)
     """
     if ckpt["model_kind"] != kind:
         return [], {name: [f"model kind ({ckpt['model_kind']!r} vs {kind!r})"] for name in COMPONENTS[kind]}
-    stored, wanted = ckpt["config"]["model"], model_cfg.to_dict()
+    stored, wanted = stored_model_dict(ckpt), model_cfg.to_dict()
     ok: list[str] = []
     bad: dict[str, list[str]] = {}
     for name, sections in COMPONENTS[kind].items():
