@@ -2,7 +2,9 @@
 
 The peak comes from os.wait4 on that one child (Linux: ru_maxrss of the child and of the
 descendants it waited for, in KiB), so it is per command, unlike getrusage(RUSAGE_CHILDREN),
-which keeps the largest child of the whole parent's lifetime.
+which keeps the largest child of the whole parent's lifetime. Linux also counts the child's forked
+copy of the parent before exec, so the parent must be small: `python -m bench` does not import
+torch in the runner (the peak of a child is never below the runner's own RSS).
 """
 
 from __future__ import annotations

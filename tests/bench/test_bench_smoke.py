@@ -171,16 +171,29 @@ def test_select_expands_groups_adds_needs_and_rejects_unknown_names():
         assert u.group in GROUPS and all(n in BY_NAME for n in u.needs)
 
 
+_MEASURE_SCRIPT = """
+import sys
+from bench.measure import run_measured
+m = run_measured([sys.executable, "-c", "b = b'x' * (80 * 2**20); print('done')"], timeout_s=60)
+assert m.returncode == 0 and not m.timed_out and "done" in m.output, m
+assert m.peak_rss_mb >= 75, m  # the 80 MiB it wrote
+small = run_measured([sys.executable, "-c", "pass"], timeout_s=60)
+assert small.peak_rss_mb < m.peak_rss_mb - 50, (small, m)  # per child, not the largest child so far
+failed = run_measured([sys.executable, "-c", "import sys; sys.exit(3)"])
+assert failed.returncode == 3, failed
+slow = run_measured([sys.executable, "-c", "import time; time.sleep(60)"], timeout_s=0.5)
+assert slow.timed_out and slow.returncode < 0, slow
+print("ok")
+"""
+
+
 def test_run_measured_reports_the_childs_own_peak_and_kills_on_timeout():
-    m = run_measured([sys.executable, "-c", "b = b'x' * (80 * 2**20); print('done')"], timeout_s=60)
-    assert m.returncode == 0 and not m.timed_out and "done" in m.output
-    assert m.peak_rss_mb >= 75  # the 80 MiB it wrote
-    small = run_measured([sys.executable, "-c", "pass"], timeout_s=60)
-    assert small.peak_rss_mb < m.peak_rss_mb - 50  # per child, not the largest child so far
-    failed = run_measured([sys.executable, "-c", "import sys; sys.exit(3)"])
-    assert failed.returncode == 3
-    slow = run_measured([sys.executable, "-c", "import time; time.sleep(60)"], timeout_s=0.5)
-    assert slow.timed_out and slow.returncode < 0
+    # Run from a small fresh parent, as `python -m bench` does: Linux counts the forked copy of the
+    # parent (before exec) in the child's ru_maxrss, so inside a large pytest process every child
+    # would report at least pytest's own size (see bench/measure.py).
+    proc = subprocess.run([sys.executable, "-c", _MEASURE_SCRIPT], cwd=REPO, env=dict(os.environ, PYTHONPATH=str(REPO)),
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
 
 
 def test_repeat_s_counts_calls_and_stops_at_the_budget():
