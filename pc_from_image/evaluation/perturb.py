@@ -22,8 +22,6 @@ import math
 import torch
 from torch import nn
 
-from pc_from_image.geometry.projection import backproject_object
-
 
 def noise_sigma_for_psnr(depth_rel: torch.Tensor, mask: torch.Tensor, psnr_db: float) -> torch.Tensor:
     """Per-view noise standard deviation giving ``psnr_db`` against the clean depth.
@@ -79,7 +77,7 @@ class PerturbedForward(nn.Module):
 
     def __init__(self, model: nn.Module, psnr_db: float | None = None, focal_scale: float = 1.0, seed: int = 0) -> None:
         super().__init__()
-        if not hasattr(model, "depth_net") or not hasattr(model, "complete"):
+        if not hasattr(model, "depth_net") or not hasattr(model, "forward_from_depth"):
             raise ValueError("depth noise and focal errors apply to the depth-intermediation pipeline only (this model predicts no depth map)")
         scale_focal(torch.zeros(1, 4), focal_scale)  # validates focal_scale early
         self.model = model
@@ -88,16 +86,9 @@ class PerturbedForward(nn.Module):
         self.generator = torch.Generator().manual_seed(int(seed))
 
     def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        from pc_from_image.models.depth import center_from_code
-
         m = self.model
-        image, mask = batch["image"], batch["mask"]
-        K = scale_focal(batch["K"], self.focal_scale)
-        depth, code = m.depth_net(image, mask)
-        center = center_from_code(code, K.to(depth.dtype), m.config.depth.input_size)
+        mask = batch["mask"]
+        depth, code = m.depth_net(batch["image"], mask)
         if self.psnr_db is not None:
             depth = add_depth_noise(depth, mask > 0.5, self.psnr_db, self.generator)
-        partial, valid = backproject_object(depth[:, 0], mask[:, 0] > 0.5, K, center)
-        out = m.complete(partial, valid)
-        out.update(depth_rel=depth, center_code=code, center=center, partial=partial, partial_valid=valid)
-        return out
+        return m.forward_from_depth(depth, code, mask, scale_focal(batch["K"], self.focal_scale))

@@ -42,6 +42,11 @@ class DepthIntermediationNet(nn.Module):
         if K.dim() != 2 or K.shape != (image.shape[0], 4):
             raise ValueError(f"K must be (B, 4) = ({image.shape[0]}, 4), got {tuple(K.shape)}")
         depth, code = self.depth_net(image, mask)
+        return self.forward_from_depth(depth, code, mask, K)
+
+    def forward_from_depth(self, depth: torch.Tensor, code: torch.Tensor, mask: torch.Tensor, K: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Everything after the depth network: depth (B, 1, S, S), centre code (B, 3), mask (B, 1, S, S),
+        K (B, 4) -> the forward's dict (evaluation.perturb alters depth or K before this step)."""
         center = center_from_code(code, K.to(depth.dtype), self.config.depth.input_size)
         partial, valid = backproject_object(depth[:, 0], mask[:, 0] > 0.5, K, center)
         out = self.complete(partial, valid)
