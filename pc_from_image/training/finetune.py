@@ -95,6 +95,7 @@ class FinetuneConfig:
     eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
     log_every: int = 10  # write a training record to log.jsonl every this many steps
     checkpoint_every_s: float = 300.0  # wall-clock seconds between periodic last.pt writes
+    max_minutes: float = 0.0  # stop early once this many minutes of training wall clock are spent (summed over resumes); 0 = off
     num_workers: int = 0  # DataLoader worker processes (0 = load in the training process)
     device: str = "auto"  # auto (cuda when present) | cpu | cuda
     amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
@@ -137,6 +138,8 @@ class FinetuneConfig:
             raise ValueError(f"grad_clip must be >= 0, got {self.grad_clip}")
         if not self.checkpoint_every_s > 0:
             raise ValueError(f"checkpoint_every_s must be > 0, got {self.checkpoint_every_s}")
+        if self.max_minutes < 0:
+            raise ValueError(f"max_minutes must be >= 0 (0 = no time limit), got {self.max_minutes}")
         if not (math.isfinite(self.val_fraction) and 0 <= self.val_fraction < 1):
             raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
         if self.lr_schedule not in LR_SCHEDULES:

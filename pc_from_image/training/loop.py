@@ -529,21 +529,18 @@ class _Run:
         self._save(LAST, metrics)
         end = {"event": "end", "step": self.step, "best": self.best, "train_seconds": round(self.train_seconds(), 1)}
         if self.step < cfg.steps:
-            end["stopped"] = f"max_minutes {getattr(cfg, 'max_minutes', 0.0)} reached before step {cfg.steps}"
+            end["stopped"] = f"max_minutes {cfg.max_minutes} reached before step {cfg.steps}"
         self.log.write(end)
         progress.stop()
         return TrainResult(self.step, self.out, self.model, metrics, ctx.rank, ctx.world_size)
 
     def train_seconds(self) -> float:
-        """Wall-clock seconds this run has trained for, including the runs it resumed."""
-        start = getattr(self, "_clock_start", None)
-        before = getattr(self, "_clock_before", float((self.resumed or {}).get("train_seconds", 0.0)))
-        return before + (time.monotonic() - start if start is not None else 0.0)
+        """Wall-clock seconds this run has trained for, including the runs it resumed (set up in run())."""
+        return self._clock_before + (time.monotonic() - self._clock_start)
 
     def _out_of_time(self) -> bool:
         # Checked between steps so a budgeted run always ends on a whole step, validated and saved.
-        limit = float(getattr(self.cfg, "max_minutes", 0.0))  # FinetuneConfig has no budget
-        return bool(limit) and self.train_seconds() >= limit * 60.0
+        return bool(self.cfg.max_minutes) and self.train_seconds() >= self.cfg.max_minutes * 60.0
 
     def _metrics(self, train_metrics: dict[str, float], val_metrics: dict[str, float] | None) -> dict[str, Any]:
         return {"train": dict(train_metrics), "val": dict(val_metrics) if val_metrics else None, "best": dict(self.best)}
