@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -49,11 +47,11 @@ def markdown_table(first_col: str, rows: list[tuple[str, dict[str, float | None]
 
 
 def atomic_write(path: Path, data: bytes | str) -> None:
+    """pc_from_image.io.atomic, creating the folder first (the outputs go to a new docs/results/)."""
+    from pc_from_image.io.atomic import atomic_write_bytes
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "wb") as f:
-        f.write(data.encode() if isinstance(data, str) else data)
-    os.replace(tmp, path)
+    atomic_write_bytes(path, data.encode() if isinstance(data, str) else data)
 
 
 def save_figure(fig, path: Path) -> None:
