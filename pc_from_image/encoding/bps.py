@@ -15,7 +15,7 @@ Encoding. ``delta_j = x_{n(j)} - b_j`` with ``n(j) = argmin_i |x_i - b_j|``: the
 without gradient, the gather ``x_{n(j)}`` is differentiable, so a loss on the encoding reaches the
 input points (end-to-end training through the back-projected depth).
 
-Search (chosen by measurement; bench/encoding.py, 2-core Xeon shared with other jobs, load ~2.7,
+Search (chosen by measurement; first round with scipy's cKDTree as "ours", bench/encoding.py, 2-core Xeon shared with other jobs, load ~2.7,
 torch 2 threads, k=32 -> 32768 grid points against N=1024 points, median ms per cloud, methods
 interleaved per repeat):
 
@@ -31,11 +31,15 @@ A KD-tree on the N input points queried by the fixed grid wins: the cdist brute 
 33.5 M pairs. A voxel/octree trick (query only the corners of grid blocks and fill a block when all
 eight corners share one nearest point, exact because Voronoi cells are convex) saved under 10 % of
 the queries and was slower; so was a coarse-to-fine pass giving per-bucket distance upper bounds.
-Far-away grid points are the expensive queries (thin, flat clouds like the airplane's wings); a
-sliding-midpoint tree with 32-point leaves prunes them better than the default balanced 16-point
-tree, which is why ours is at or below the bare query. ``workers=2`` helps only when a core is free
-(DESIGN.md), so the default is 1. point-cloud-utils' nanoflann query is about 2x faster still
-(5-15 ms), but it is not a dependency of the package (bench/encoding.py reports it for reference).
+Far-away grid points are the expensive queries (thin, flat clouds like the airplane's wings).
+
+The tree is point-cloud-utils' nanoflann KD-tree (``k_nearest_neighbors``), searched in the cloud's
+own precision (the grid coordinates are exact in float32). On the partial clouds the shipped model
+back-projects from the example photos (546 to 5 080 points), one thread, the two interleaved:
+scipy's cKDTree (32-point sliding-midpoint leaves, the best of its settings) 51.2 ms per cloud,
+nanoflann 21.2 ms, with identical indices on all 32 768 grid points of every cloud
+(`bench/search_partial_clouds.py 1`, the 2-core machine shared with a training run).
+Ties (equidistant points) go to whichever point nanoflann reports; tests compare distances.
 """
 
 from __future__ import annotations
@@ -44,13 +48,10 @@ from functools import lru_cache
 
 import numpy as np
 import torch
-from scipy.spatial import cKDTree
 
 GRID_EXTENT = (-1.0, 1.0)
 """The grid spans this interval on every axis (the box around the object frame's unit sphere)."""
 
-_LEAFSIZE = 32
-_BALANCED = False
 
 
 def grid_coordinates(k: int) -> np.ndarray:
@@ -132,6 +133,25 @@ def search_candidates(valid_index: np.ndarray, max_points: int) -> np.ndarray:
     return valid_index[np.linspace(0, n - 1, max_points).round().astype(np.int64)]
 
 
+def nearest_in_cloud(cloud: np.ndarray, k: int, workers: int = 1) -> np.ndarray:
+    """Index of the nearest cloud point of every grid point: cloud (N, 3) float -> (k^3,) int64.
+
+    Searched in float64 for float64 clouds, else in float32 (half precision is widened).
+    workers: search threads (1 = in the calling thread).
+    """
+    import point_cloud_utils as pcu  # imported on first use: it is not needed for `pcfi --help`
+
+    dtype = np.float64 if cloud.dtype == np.float64 else np.float32
+    # A fresh array that owns its memory: point-cloud-utils 0.34 crashes on a view into a larger array.
+    data = np.array(cloud, dtype=dtype, order="C", copy=True)
+    grid = _grid_np_as(k, np.dtype(dtype))
+    if grid.shape[0] == 1:
+        # point-cloud-utils 0.34 answers a one-row query with a wrong index (a 0-d result); two rows are right.
+        grid = np.repeat(grid, 2, axis=0)
+    _, idx = pcu.k_nearest_neighbors(grid, data, 1, num_threads=0 if workers <= 1 else int(workers))
+    return np.asarray(idx, dtype=np.int64).reshape(-1)[: k**3]
+
+
 def bps_nearest_indices(
     points: torch.Tensor, k: int = 32, valid: torch.Tensor | None = None, workers: int | None = None, max_points: int = 0
 ) -> torch.Tensor:
@@ -140,18 +160,17 @@ def bps_nearest_indices(
     points: (B, N, 3) in the object frame; valid: (B, N) bool or None (all valid); invalid points are
     never chosen. max_points > 0 searches only that many evenly spaced valid points of each cloud
     (search_candidates: the query cost grows with the cloud, and a 128^2 depth map back-projects to
-    up to ~5 000 points). workers: threads of the cKDTree query; None = torch's intra-op thread count.
-    Returns (B, k^3) int64 indices into N, on points.device. Ties go to whichever point scipy's
-    cKDTree reports first. Raises ValueError for a cloud with no valid point or a non-finite
+    up to ~5 000 points). workers: threads of the KD-tree query; None = torch's intra-op thread count.
+    Returns (B, k^3) int64 indices into N, on points.device. Ties go to whichever point the
+    KD-tree (nearest_in_cloud) reports. Raises ValueError for a cloud with no valid point or a non-finite
     valid coordinate.
     """
     _check_points(points, valid)
     if workers is None:
         workers = torch.get_num_threads()
-    grid = _grid_np(k)
     pts = points.detach().to("cpu").numpy()
     vmask = None if valid is None else valid.detach().to("cpu").numpy()
-    out = np.empty((pts.shape[0], grid.shape[0]), dtype=np.int64)
+    out = np.empty((pts.shape[0], _grid_np(k).shape[0]), dtype=np.int64)
     for b in range(pts.shape[0]):
         if vmask is None and not max_points:
             cloud, keep = pts[b], None
@@ -163,7 +182,7 @@ def bps_nearest_indices(
             cloud = pts[b][keep]
         if not np.isfinite(cloud).all():
             raise ValueError(f"cloud {b} has a NaN or inf coordinate among its valid points")
-        _, idx = cKDTree(cloud, leafsize=_LEAFSIZE, balanced_tree=_BALANCED).query(grid, workers=workers)
+        idx = nearest_in_cloud(cloud, k, workers)
         out[b] = idx if keep is None else keep[idx]
     return torch.from_numpy(out).to(points.device)
 

@@ -12,6 +12,7 @@ from pc_from_image.encoding.bps import (
     grid_coordinates,
     grid_points,
     grid_to_volume,
+    nearest_in_cloud,
     search_candidates,
     volume_to_grid,
 )
@@ -196,3 +197,20 @@ def test_gradcheck_with_max_points():
     rng = np.random.default_rng(2)
     pts = torch.tensor(rng.uniform(-1, 1, size=(1, 30, 3)), requires_grad=True)
     assert torch.autograd.gradcheck(lambda p: bps_encode(p, 2, None, max_points=6), (pts,))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_nearest_in_cloud_matches_brute_force_on_views_single_rows_and_ties(dtype):
+    rng = np.random.default_rng(11)
+    batch = rng.uniform(-1, 1, size=(3, 60, 3)).astype(dtype)
+    for k in (1, 3, 8):
+        grid = grid_points(k, dtype=torch.float64).numpy()
+        for cloud in (batch[1], batch[2, 5:40], batch[0, :1]):  # views into a larger array, one point
+            idx = nearest_in_cloud(cloud, k, workers=2)
+            d = ((cloud[None].astype(np.float64) - grid[:, None]) ** 2).sum(-1)
+            assert idx.shape == (k**3,) and idx.dtype == np.int64
+            np.testing.assert_allclose(d[np.arange(k**3), idx], d.min(1), rtol=1e-6, atol=1e-7)
+    # Exact ties: two points mirrored about a grid point; either is a right answer.
+    tie = np.array([[0.5, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.9, 0.9, 0.9]], dtype=dtype)
+    g1 = grid_points(1, dtype=torch.float64).numpy()
+    assert nearest_in_cloud(tie, 1)[0] in (0, 1) and np.allclose(g1, 0)
