@@ -9,7 +9,9 @@ those, plus the silhouette's distance transform that L_p samples: no depth, no p
 A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
 and its preprocessing come from the starting checkpoint (``weights``), every parameter trains
 (depth network + completion, end to end through the back-projection and the BPS gather),
-BatchNorm layers keep the checkpoint's running statistics by default (``freeze_bn``), and
+BatchNorm layers keep the checkpoint's running statistics by default (``freeze_bn``), the
+centre placement is cut out of the gradient by default (``detach_center``: the self-supervised
+terms have no scale anchor, and a trainable z_c shrinks the scene to lower L_d), and
 ``best.pt`` is the step with the lowest self-supervised loss on a held-out slice of the
 unlabeled images (the starting weights are scored too, at step 0). last.pt, log.jsonl,
 config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
@@ -91,6 +93,7 @@ class FinetuneConfig:
     seed: int = 0  # seeds torch, numpy, python and the data order
     loss_weights: dict[str, float] = field(default_factory=dict)  # partial_to_full / projection (default 1 each)
     freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
+    detach_center: bool = True  # the centre (u_c, v_c, z_c) gets no gradient: L_d + L_p alone would shrink the scene by pulling z_c in
     val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
     eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
     log_every: int = 10  # write a training record to log.jsonl every this many steps
@@ -324,6 +327,9 @@ class _FinetuneRun(_Run):
         # The network was built from this very checkpoint's config: every sub-network fits.
         start_path, ckpt = self._start
         return start_path, ckpt, ["depth_net", "completion"], {}
+
+    def _detach_center(self) -> bool:
+        return self.cfg.detach_center
 
     def _set_mode(self, training: bool) -> None:
         set_finetune_mode(self.model, training, self.cfg.freeze_bn)

@@ -289,13 +289,17 @@ class _Run:
             self.step = int(self.resumed["step"])
             metrics = self.resumed.get("metrics") or {}
             self.best = dict(metrics.get("best") or self.best)
-        self.forward = StageForward(self.model, cfg.stage)
+        self.forward = StageForward(self.model, cfg.stage, detach_center=self._detach_center())
         self.ddp: nn.Module = self.forward
         if self.ctx.distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
             # static_graph: the set of parameters that get gradients is the same every step, even when
             # a zero loss weight leaves a head unused.
             self.ddp = DistributedDataParallel(self.forward, device_ids=ids, static_graph=True)
+
+    def _detach_center(self) -> bool:
+        """Whether the centre code is cut out of the gradient (supervised stages: never)."""
+        return False
 
     def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
         ckpt = load_checkpoint(path, map_location="cpu")

@@ -156,3 +156,25 @@ def test_gradcheck_projection_loss_wrt_points_and_center():
     center = torch.tensor([[6.3, 5.7, 2.7]], dtype=torch.float64, requires_grad=True)
     assert projection_loss(points, center, K, mask, dist).item() > 0
     assert torch.autograd.gradcheck(lambda p, c: projection_loss(p, c, K, mask, dist), (points, center), eps=1e-6, atol=1e-7)
+
+
+def test_scaling_the_scene_about_the_camera_leaves_lp_and_shrinks_ld():
+    """Why fine-tuning detaches the centre: scale s about the camera maps z_c -> s z_c and object
+    points P -> s P; the projection (L_p) does not change and L_d scales by s^2, so with a
+    trainable z_c the self-supervised terms alone are minimised by shrinking the scene."""
+    torch.manual_seed(7)
+    s_img = 16
+    mask = torch.zeros(1, 1, s_img, s_img)
+    mask[0, 0, 3:12, 5:11] = 1
+    K = torch.tensor([[18.0, 18.0, 8.0, 8.0]], dtype=torch.float64)
+    center = torch.tensor([[8.3, 7.6, 3.0]], dtype=torch.float64)
+    full = torch.randn(1, 40, 3, dtype=torch.float64) * 0.7
+    partial = torch.randn(1, 25, 3, dtype=torch.float64) * 0.7
+    valid = torch.ones(1, 25, dtype=torch.bool)
+    lp, ld = projection_loss(full, center, K, mask), partial_to_full_loss(partial, valid, full)
+    assert lp.item() > 0 and ld.item() > 0
+    for scale in (0.5, 0.2):
+        shrunk = center.clone()
+        shrunk[:, 2] *= scale
+        assert math.isclose(projection_loss(scale * full, shrunk, K, mask).item(), lp.item(), rel_tol=1e-9)
+        assert math.isclose(partial_to_full_loss(scale * partial, valid, scale * full).item(), scale**2 * ld.item(), rel_tol=1e-9)

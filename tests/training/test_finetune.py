@@ -225,6 +225,22 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
     assert stats and all(torch.equal(before[k], after[k]) for k in stats) == freeze_bn
 
 
+@pytest.mark.parametrize("detach_center", [True, False])
+def test_detach_center_keeps_the_centre_head_out_of_the_gradient(photos, joint_ckpt, tmp_path, detach_center):
+    from torch.utils.data import default_collate
+
+    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", detach_center=detach_center))
+    batch = default_collate([run.train_set[i] for i in range(2)])
+    before = {k: v.clone() for k, v in run.model.state_dict().items()}
+    run.train_step(batch)
+    after = run.model.state_dict()
+    head = [k for k in before if k.startswith("depth_net.center_head.")]
+    decoder = [k for k in before if k.startswith("depth_net.") and not k.startswith("depth_net.center_head.") and before[k].is_floating_point()]
+    assert head and decoder
+    assert all(torch.equal(before[k], after[k]) for k in head) == detach_center
+    assert any(not torch.equal(before[k], after[k]) for k in decoder)  # the depth itself still adapts
+
+
 def test_finetune_resumes_exactly_and_writes_a_normal_checkpoint(photos, joint_ckpt, tmp_path):
     full = finetune(_cfg(photos, joint_ckpt, tmp_path / "full", steps=4))
     finetune(_cfg(photos, joint_ckpt, tmp_path / "split", steps=2))
