@@ -59,6 +59,7 @@ def reconstruct(
     seed: int = typer.Option(None, "--seed", help="Seed for --sampling random (default 0) or a random fps start.", show_default=False),
     batch_size: int = typer.Option(8, "--batch-size", help="Photos per forward pass."),
     skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip photos whose outputs (sidecar included) already exist."),
+    fsync: bool = typer.Option(False, "--fsync", help="Flush each output to disk before its rename (survives a power loss; slower)."),
     weights: Path = typer.Option(None, "--weights", help=f"Checkpoint (default ${WEIGHTS_ENV}, else {SHIPPED_WEIGHTS}).", show_default=False),
     device: str = typer.Option("auto", "--device", help="cpu, cuda or auto."),
 ) -> None:
@@ -72,7 +73,7 @@ def reconstruct(
     fmt_list = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
     try:
         focal = FocalOptions(focal_px, focal_mm, sensor_mm, fov).validate()
-        options = OutputOptions(formats=fmt_list, frame=frame, points=points, sampling=sampling, seed=seed)
+        options = OutputOptions(formats=fmt_list, frame=frame, points=points, sampling=sampling, seed=seed, fsync=fsync)
     except ValueError as exc:
         raise fail(f"{' '.join(str(exc).split())}; see pcfi reconstruct --help") from None
     if batch_size < 1:

@@ -59,6 +59,7 @@ class OutputOptions:
     sampling: str = "fps"  # "fps" (farthest point) or "random"
     seed: int | None = None  # fps: None = start farthest from the centroid; random: None = seed 0
     preview_size: int = 256  # side of each preview panel in pixels
+    fsync: bool = False  # flush every output to disk before its rename (survives a power loss; ~12 ms more per photo)
 
     def __post_init__(self) -> None:
         if not self.formats or len(set(self.formats)) != len(self.formats) or set(self.formats) - set(CLOUD_FORMATS):
@@ -152,9 +153,7 @@ def write_outputs(
     weights: Reconstructor.info. Raises OutputWriteError (files of this photo removed again) or
     ValueError for --points larger than the predicted cloud.
     """
-    from pc_from_image.io.clouds import save_cloud
-    from pc_from_image.io.depth import save_depth_png, save_depth_preview
-    from pc_from_image.io.preview import save_preview
+    from pc_from_image.io.atomic import atomic_write_text, durability
 
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -181,21 +180,11 @@ def write_outputs(
         written.append(p)
 
     try:
-        paths["sidecar"].parent.mkdir(parents=True, exist_ok=True)
-        for fmt, p in paths["cloud"].items():
-            _track(save_cloud(p, full, format=fmt))
-        for fmt, p in paths["partial"].items():
-            _track(save_cloud(p, partial, result.partial_colors, format=fmt))
-        _track(save_depth_png(paths["depth"], depth, result.mask))
-        _track(save_depth_preview(paths["depth_preview"], depth, result.mask))
-        inset = prepared.rgb.copy()
-        inset[~prepared.mask] = (inset[~prepared.mask] * 0.35).astype(np.uint8)
-        _track(save_preview(paths["preview"], full, inset=inset, size=options.preview_size))
-        seconds_write = time.perf_counter() - t0
-        sidecar = _sidecar(prepared, result, options, weights, device, paths, out_dir, resample, offset, full, partial, seconds_write, input_label)
-        from pc_from_image.io.atomic import atomic_write_text
-
-        _track(atomic_write_text(paths["sidecar"], json.dumps(sidecar, indent=2, ensure_ascii=False, allow_nan=False) + "\n"))
+        with durability(options.fsync):
+            _write_files(paths, options, prepared, result, full, partial, depth, _track)
+            seconds_write = time.perf_counter() - t0
+            sidecar = _sidecar(prepared, result, options, weights, device, paths, out_dir, resample, offset, full, partial, seconds_write, input_label)
+            _track(atomic_write_text(paths["sidecar"], json.dumps(sidecar, indent=2, ensure_ascii=False, allow_nan=False) + "\n"))
     except BaseException as exc:
         for p in written:
             p.unlink(missing_ok=True)
@@ -204,6 +193,24 @@ def write_outputs(
             raise OutputWriteError(f"{target}: cannot write ({exc.strerror or exc}); check --out is a writable folder") from None
         raise
     return sidecar
+
+
+def _write_files(paths: dict, options: OutputOptions, prepared: Prepared, result: Result, full, partial, depth, track) -> None:
+    """The clouds, the depth PNGs and the preview of one photo; track(path) after each file."""
+    from pc_from_image.io.clouds import save_cloud
+    from pc_from_image.io.depth import save_depth_png, save_depth_preview
+    from pc_from_image.io.preview import save_preview
+
+    paths["sidecar"].parent.mkdir(parents=True, exist_ok=True)
+    for fmt, p in paths["cloud"].items():
+        track(save_cloud(p, full, format=fmt))
+    for fmt, p in paths["partial"].items():
+        track(save_cloud(p, partial, result.partial_colors, format=fmt))
+    track(save_depth_png(paths["depth"], depth, result.mask))
+    track(save_depth_preview(paths["depth_preview"], depth, result.mask))
+    inset = prepared.rgb.copy()
+    inset[~prepared.mask] = (inset[~prepared.mask] * 0.35).astype(np.uint8)
+    track(save_preview(paths["preview"], full, inset=inset, size=options.preview_size))
 
 
 def _rel(p: Path, root: Path) -> str:

@@ -6,6 +6,12 @@ with the same suffix (so writers that pick the format from the name, such as
 ``cv2.imwrite`` or ``np.savez``, still do the right thing). On success the temporary file
 is flushed to disk and renamed onto the target; on any exception it is deleted and the
 target is untouched.
+
+Flushing (fsync of the file and of its directory) makes a finished file survive a power
+loss, at about 1 ms per fsync on a local disk: twelve per reconstructed photo, a third of its
+write time. ``durability(False)`` turns it off for the writes inside the block (the
+reconstruct outputs, unless ``--fsync``); the rename alone still guarantees that a killed
+process leaves either the old file or the complete new one, never a partial one.
 """
 
 from __future__ import annotations
@@ -14,10 +20,24 @@ import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 
 TEMP_MARKER = ".tmp"
 """Every temporary name is ``.<target name>.<random>.tmp<suffix>``: hidden, and easy to spot."""
+
+
+_DURABLE: ContextVar[bool] = ContextVar("pcfi_durable_writes", default=True)
+
+
+@contextmanager
+def durability(flush: bool) -> Iterator[None]:
+    """Within the block (this thread / context), atomic writes fsync (True) or only rename (False)."""
+    token = _DURABLE.set(bool(flush))
+    try:
+        yield
+    finally:
+        _DURABLE.reset(token)
 
 
 def _default_file_mode() -> int:
@@ -56,12 +76,15 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     try:
         os.chmod(tmp, _default_file_mode())
         yield tmp
-        _fsync_path(tmp)
+        durable = _DURABLE.get()
+        if durable:
+            _fsync_path(tmp)
         os.replace(tmp, final)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    _fsync_directory(final.parent)
+    if durable:
+        _fsync_directory(final.parent)
 
 
 def _fsync_directory(directory: Path) -> None:

@@ -58,3 +58,23 @@ def test_missing_parent_and_directory_target(tmp_path):
         atomic_write_bytes(tmp_path / "nope" / "a.bin", b"")
     with pytest.raises(IsADirectoryError):
         atomic_write_bytes(tmp_path, b"")
+
+
+def test_durability_switches_fsync_per_block_and_restores_it(tmp_path, monkeypatch):
+    from pc_from_image.io import atomic
+
+    synced: list[str] = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(atomic.os, "fsync", lambda fd: (synced.append(fd), real_fsync(fd)))
+    atomic_write_bytes(tmp_path / "a.bin", b"1")
+    assert len(synced) == 2  # the file, then its directory
+    with atomic.durability(False):
+        atomic_write_bytes(tmp_path / "b.bin", b"2")
+        with atomic.durability(True):
+            atomic_write_bytes(tmp_path / "c.bin", b"3")
+        atomic_write_bytes(tmp_path / "d.bin", b"4")
+    assert len(synced) == 4  # only c.bin was flushed inside the block
+    atomic_write_bytes(tmp_path / "e.bin", b"5")
+    assert len(synced) == 6  # the default is back after the block
+    assert sorted(os.listdir(tmp_path)) == ["a.bin", "b.bin", "c.bin", "d.bin", "e.bin"]
+    assert (tmp_path / "d.bin").read_bytes() == b"4"
