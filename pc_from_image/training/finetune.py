@@ -7,8 +7,10 @@ silhouette). Both need only the photo, its mask and its camera, so an item here 
 those, plus the silhouette's distance transform that L_p samples: no depth, no points.
 
 A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
-and its preprocessing come from the starting checkpoint (``weights``), every parameter trains
-(depth network + completion, end to end through the back-projection and the BPS gather),
+and its preprocessing come from the starting checkpoint (``weights``), the depth network adapts
+by default (``train``: the losses reach it end to end through the completion, the BPS gather and
+the back-projection; ``all`` also trains the completion, which L_d + L_p alone degrade: nothing
+in them keeps the unseen back of the object, docs/finetune.md),
 BatchNorm layers keep the checkpoint's running statistics by default (``freeze_bn``), the
 centre placement is cut out of the gradient by default (``detach_center``: the self-supervised
 terms have no scale anchor, and a trainable z_c shrinks the scene to lower L_d), and
@@ -55,6 +57,7 @@ STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
 WEIGHT_NAMES = ("partial_to_full", "projection")
+TRAIN_CHOICES = {"depth": ("depth_net",), "all": ("",)}  # FinetuneConfig.train -> the sub-networks that adapt
 ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
 
 
@@ -93,6 +96,7 @@ class FinetuneConfig:
     seed: int = 0  # seeds torch, numpy, python and the data order
     loss_weights: dict[str, float] = field(default_factory=dict)  # partial_to_full / projection (default 1 each)
     freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
+    train: str = "depth"  # which network adapts: depth (the completion stays as trained; L_d then refines the partial cloud, as the paper uses it) | all
     detach_center: bool = True  # the centre (u_c, v_c, z_c) gets no gradient: L_d + L_p alone would shrink the scene by pulling z_c in
     val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
     eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
@@ -145,6 +149,8 @@ class FinetuneConfig:
             raise ValueError(f"max_minutes must be >= 0 (0 = no time limit), got {self.max_minutes}")
         if not (math.isfinite(self.val_fraction) and 0 <= self.val_fraction < 1):
             raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.train not in TRAIN_CHOICES:
+            raise ValueError(f"train must be one of {tuple(TRAIN_CHOICES)}, got {self.train!r}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
         if self.device not in DEVICES:
@@ -291,10 +297,16 @@ class UnlabeledViews(Dataset):
         }
 
 
-def set_finetune_mode(model: nn.Module, training: bool, freeze_bn: bool) -> None:
-    """Train mode for every module, except BatchNorm layers when freeze_bn (they keep their statistics)."""
-    model.train(training)
-    if training and freeze_bn:
+def set_finetune_mode(model: nn.Module, training: bool, freeze_bn: bool, components: tuple[str, ...] = ("",)) -> None:
+    """Train mode for the adapting sub-networks (``components``, "" = all), except BatchNorm layers
+    when freeze_bn (they keep their statistics); eval mode for everything else."""
+    model.eval()
+    if not training:
+        return
+    for name, child in model.named_children():
+        if "" in components or name in components:
+            child.train()
+    if freeze_bn:
         for m in model.modules():
             if isinstance(m, nn.modules.batchnorm._BatchNorm):
                 m.eval()
@@ -331,8 +343,11 @@ class _FinetuneRun(_Run):
     def _detach_center(self) -> bool:
         return self.cfg.detach_center
 
+    def _trained_components(self) -> tuple[str, ...]:
+        return TRAIN_CHOICES[self.cfg.train]
+
     def _set_mode(self, training: bool) -> None:
-        set_finetune_mode(self.model, training, self.cfg.freeze_bn)
+        set_finetune_mode(self.model, training, self.cfg.freeze_bn, TRAIN_CHOICES[self.cfg.train])
 
     def _validate_at_start(self) -> bool:
         # The starting weights' held-out loss is the "before" number, and best.pt is never worse than it.

@@ -273,7 +273,7 @@ class _Run:
                 reports.append({"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": take, "fresh": fresh})
             self.init_report = reports[0] if len(reports) == 1 else reports
         self.model.to(self.device)
-        self.params = set_trainable(self.model, cfg.stage)
+        self.params = set_trainable(self.model, cfg.stage, self._trained_components())
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr)
         self.scaler = torch.amp.GradScaler("cuda", enabled=self.use_amp and self.device.type == "cuda")
         self.step = 0
@@ -296,6 +296,10 @@ class _Run:
             # static_graph: the set of parameters that get gradients is the same every step, even when
             # a zero loss weight leaves a head unused.
             self.ddp = DistributedDataParallel(self.forward, device_ids=ids, static_graph=True)
+
+    def _trained_components(self) -> tuple[str, ...]:
+        """Sub-networks the optimizer updates ("" = all): the stage's."""
+        return trained_components(self.cfg.stage)
 
     def _detach_center(self) -> bool:
         """Whether the centre code is cut out of the gradient (supervised stages: never)."""

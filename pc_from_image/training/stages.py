@@ -121,9 +121,10 @@ def score_name(stage: str) -> str:
     return "total" if stage in ("depth", "finetune") else "chamfer"
 
 
-def set_trainable(model: nn.Module, stage: str) -> list[nn.Parameter]:
-    """requires_grad on exactly the stage's components; returns their parameters (optimizer order)."""
-    comps = trained_components(stage)
+def set_trainable(model: nn.Module, stage: str, components: tuple[str, ...] | None = None) -> list[nn.Parameter]:
+    """requires_grad on exactly the stage's components (or ``components``, "" = all); returns their
+    parameters (optimizer order)."""
+    comps = trained_components(stage) if components is None else components
     params = []
     for name, p in model.named_parameters():
         on = any(c == "" or name.startswith(c + ".") for c in comps)

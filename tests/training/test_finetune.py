@@ -180,6 +180,8 @@ def test_held_out_slice_and_config_errors():
         FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"partial_to_full": 0, "projection": 0}).validate()
     with pytest.raises(ValueError, match="weights"):
         FinetuneConfig(data="folder:x", out="o").validate()
+    with pytest.raises(ValueError, match="train must be one of"):
+        FinetuneConfig(data="folder:x", weights="w", out="o", train="completion").validate()
     cfg = FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"projection": 0.5})
     assert FinetuneConfig.from_dict(cfg.to_dict()) == cfg and cfg.to_dict()["stage"] == "finetune"
 
@@ -195,13 +197,15 @@ def _built_run(cfg):
     return run
 
 
-@pytest.mark.parametrize("freeze_bn, steps", [(True, 5), (False, 2)])
-def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, joint_ckpt, tmp_path, freeze_bn, steps):
+# The tiny network's completion is barely trained: its full cloud hardly follows the partial one,
+# so the depth network alone moves the loss slowly (measured: -3 % in 20 steps; all: -60 % in 2).
+@pytest.mark.parametrize("freeze_bn, steps, train, ratio", [(True, 20, "depth", 0.985), (False, 2, "all", 0.8)])
+def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, joint_ckpt, tmp_path, freeze_bn, steps, train, ratio):
     from torch.utils.data import default_collate
 
     from pc_from_image.training.stages import stage_loss
 
-    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", freeze_bn=freeze_bn))
+    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", freeze_bn=freeze_bn, train=train))
     assert run.weights.to_dict() | {"partial_to_full": 0, "projection": 0, "confidence_sigma": None} == {
         k: (None if k == "confidence_sigma" else 0.0) for k in run.weights.to_dict()}
     assert run.weights.partial_to_full == run.weights.projection == 1.0
@@ -217,10 +221,12 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
     for _ in range(steps):
         run.train_step(batch)
     end = loss()
-    assert end < 0.8 * start, (start, end)
+    assert end < ratio * start, (start, end)
     after = run.model.state_dict()
     moved = {k.split(".")[0] for k in before if before[k].is_floating_point() and not torch.equal(before[k], after[k])}
-    assert moved == {"depth_net", "completion"}  # end to end: both networks got gradients
+    # The losses reach the depth network end to end; the completion adapts only with train="all".
+    assert moved == ({"depth_net"} if train == "depth" else {"depth_net", "completion"})
+    assert all(m.training is False for m in run.model.completion.modules()) == (train == "depth")
     stats = [k for k in before if k.endswith("running_mean")]
     assert stats and all(torch.equal(before[k], after[k]) for k in stats) == freeze_bn
 
