@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,20 +50,39 @@ def run_jobs(
     skip_existing: bool = False,
     on_outcome: Callable[[Outcome], None] | None = None,
 ) -> list[Outcome]:
-    """Every job once, in order, batched by reconstructor.batch_size; on_outcome is called per job."""
-    outcomes: list[Outcome] = []
+    """Every job once, batched by reconstructor.batch_size; returns the outcomes in job order.
 
-    def _done(outcome: Outcome) -> None:
-        outcomes.append(outcome)
+    A batch's outputs are written by one writer thread while the main thread prepares the next
+    batch and runs the model on it (the writing is PNG / PLY encoding and file I/O, which
+    overlaps the forward pass). on_outcome is called in the main thread as each job finishes,
+    in job order except that failures before the model (unreadable photo, bad mask) come at once.
+    """
+    outcomes: dict[int, Outcome] = {}
+    writing: list[tuple[int, Future]] = []
+
+    def _done(index: int, outcome: Outcome) -> None:
+        outcomes[index] = outcome
         if on_outcome is not None:
             on_outcome(outcome)
 
-    pending: list[tuple[Job, Prepared]] = []
+    def _drain() -> None:
+        for index, future in writing:
+            _done(index, future.result())
+        writing.clear()
 
-    def _flush() -> None:
+    def _write(job: Job, prep: Prepared, result) -> Outcome:
+        try:
+            write_outputs(out_dir, job.stem, prep, result, options, reconstructor.info, reconstructor.device, input_label=str(job.image))
+        except Exception as exc:  # noqa: BLE001 - reported as one line, the batch goes on
+            return Outcome(job, "failed", _failure(job, exc))
+        return Outcome(job, "ok", sidecar=output_paths(out_dir, job.stem, options.formats)["sidecar"], warnings=list(prep.warnings))
+
+    pending: list[tuple[int, Job, Prepared]] = []
+
+    def _flush(writer: ThreadPoolExecutor) -> None:
         if not pending:
             return
-        items = [p for _, p in pending]
+        items = [p for _, _, p in pending]
         try:
             results = reconstructor.reconstruct(items)
         except Exception:  # noqa: BLE001 - retry one by one so one bad photo fails alone
@@ -72,35 +92,33 @@ def run_jobs(
                     results.extend(reconstructor.reconstruct([p]))
                 except Exception as exc:  # noqa: BLE001
                     results.append(exc)
-        for (job, prep), result in zip(pending, results):
+        _drain()  # at most one batch is being written while the next one runs
+        for (index, job, prep), result in zip(pending, results):
             if isinstance(result, BaseException):
-                _done(Outcome(job, "failed", _failure(job, result)))
-                continue
-            try:
-                write_outputs(out_dir, job.stem, prep, result, options, reconstructor.info, reconstructor.device, input_label=str(job.image))
-            except Exception as exc:  # noqa: BLE001 - reported as one line, the batch goes on
-                _done(Outcome(job, "failed", _failure(job, exc)))
-                continue
-            _done(Outcome(job, "ok", sidecar=output_paths(out_dir, job.stem, options.formats)["sidecar"], warnings=list(prep.warnings)))
+                _done(index, Outcome(job, "failed", _failure(job, result)))
+            else:
+                writing.append((index, writer.submit(_write, job, prep, result)))
         pending.clear()
 
-    for job in jobs:
-        if job.error is not None:
-            _done(Outcome(job, "failed", one_line(job.error)))
-            continue
-        if skip_existing and is_complete(out_dir, job.stem, options.formats):
-            _done(Outcome(job, "skipped", f"{job.image}: outputs exist"))
-            continue
-        try:
-            prepared = prepare(job.image, job.mask, focal, reconstructor.preprocessing)
-        except Exception as exc:  # noqa: BLE001 - one line per bad photo, the others continue
-            _done(Outcome(job, "failed", _failure(job, exc)))
-            continue
-        pending.append((job, prepared))
-        if len(pending) >= reconstructor.batch_size:
-            _flush()
-    _flush()
-    return outcomes
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pcfi-write") as writer:
+        for index, job in enumerate(jobs):
+            if job.error is not None:
+                _done(index, Outcome(job, "failed", one_line(job.error)))
+                continue
+            if skip_existing and is_complete(out_dir, job.stem, options.formats):
+                _done(index, Outcome(job, "skipped", f"{job.image}: outputs exist"))
+                continue
+            try:
+                prepared = prepare(job.image, job.mask, focal, reconstructor.preprocessing)
+            except Exception as exc:  # noqa: BLE001 - one line per bad photo, the others continue
+                _done(index, Outcome(job, "failed", _failure(job, exc)))
+                continue
+            pending.append((index, job, prepared))
+            if len(pending) >= reconstructor.batch_size:
+                _flush(writer)
+        _flush(writer)
+        _drain()
+    return [outcomes[i] for i in sorted(outcomes)]
 
 
 @dataclass
