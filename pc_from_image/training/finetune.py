@@ -12,8 +12,9 @@ by default (``train``: the losses reach it end to end through the completion, th
 the back-projection; ``all`` also trains the completion, which L_d + L_p alone degrade: nothing
 in them keeps the unseen back of the object, docs/finetune.md),
 BatchNorm layers keep the checkpoint's running statistics by default (``freeze_bn``), the
-centre placement is cut out of the gradient by default (``detach_center``: the self-supervised
-terms have no scale anchor, and a trainable z_c shrinks the scene to lower L_d), and
+centre (u_c, v_c, z_c) is the starting model's by default (``fix_center``: a frozen copy of the
+starting depth network computes it; the self-supervised terms have no scale anchor, and a centre
+that moves with the adapting network drifts the scale), and
 ``best.pt`` is the step with the lowest self-supervised loss on a held-out slice of the
 unlabeled images (the starting weights are scored too, at step 0). last.pt, log.jsonl,
 config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
@@ -34,6 +35,7 @@ Data sources (``FinetuneConfig.data`` = KIND:PATH):
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import math
@@ -48,7 +50,7 @@ from torch.utils.data import Dataset, DistributedSampler, Subset
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
-from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
+from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, load_state, model_config_of
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
@@ -97,7 +99,7 @@ class FinetuneConfig:
     loss_weights: dict[str, float] = field(default_factory=dict)  # partial_to_full / projection (default 1 each)
     freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
     train: str = "depth"  # which network adapts: depth (the completion stays as trained; L_d then refines the partial cloud, as the paper uses it) | all
-    detach_center: bool = True  # the centre (u_c, v_c, z_c) gets no gradient: L_d + L_p alone would shrink the scene by pulling z_c in
+    fix_center: bool = True  # the centre (u_c, v_c, z_c) comes from a frozen copy of the starting depth network: L_d + L_p have no scale anchor
     val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
     eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
     log_every: int = 10  # write a training record to log.jsonl every this many steps
@@ -340,8 +342,21 @@ class _FinetuneRun(_Run):
         start_path, ckpt = self._start
         return start_path, ckpt, ["depth_net", "completion"], {}
 
-    def _detach_center(self) -> bool:
-        return self.cfg.detach_center
+    def _center_net(self) -> nn.Module | None:
+        if not self.cfg.fix_center:
+            return None
+        # The starting weights, also on resume (the origin file, not last.pt's adapted ones).
+        if self.resumed is None:
+            path, ckpt = self._start
+        else:
+            path = Path(self.origin["weights"])
+            ckpt = load_checkpoint(path, map_location="cpu")
+        net = copy.deepcopy(self.model.depth_net)
+        load_state(net, {k[len("depth_net."):]: v for k, v in ckpt["model"].items() if k.startswith("depth_net.")}, path)
+        net.to(self.device).eval()
+        for p in net.parameters():
+            p.requires_grad_(False)
+        return net
 
     def _trained_components(self) -> tuple[str, ...]:
         return TRAIN_CHOICES[self.cfg.train]

@@ -231,20 +231,26 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
     assert stats and all(torch.equal(before[k], after[k]) for k in stats) == freeze_bn
 
 
-@pytest.mark.parametrize("detach_center", [True, False])
-def test_detach_center_keeps_the_centre_head_out_of_the_gradient(photos, joint_ckpt, tmp_path, detach_center):
+@pytest.mark.parametrize("fix_center", [True, False])
+def test_fix_center_takes_the_centre_from_the_frozen_starting_network(photos, joint_ckpt, tmp_path, fix_center):
     from torch.utils.data import default_collate
 
-    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", detach_center=detach_center))
+    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", fix_center=fix_center))
     batch = default_collate([run.train_set[i] for i in range(2)])
-    before = {k: v.clone() for k, v in run.model.state_dict().items()}
-    run.train_step(batch)
-    after = run.model.state_dict()
-    head = [k for k in before if k.startswith("depth_net.center_head.")]
-    decoder = [k for k in before if k.startswith("depth_net.") and not k.startswith("depth_net.center_head.") and before[k].is_floating_point()]
-    assert head and decoder
-    assert all(torch.equal(before[k], after[k]) for k in head) == detach_center
-    assert any(not torch.equal(before[k], after[k]) for k in decoder)  # the depth itself still adapts
+    run._set_mode(False)
+    with torch.no_grad():
+        start = run.forward(batch)["center"].clone()
+    for _ in range(3):
+        run.train_step(batch)
+    run._set_mode(False)
+    with torch.no_grad():
+        after = run.forward(batch)["center"]
+        own = run.model(batch["image"], batch["mask"], batch["K"])["center"]
+    assert not torch.equal(own, start)  # the adapting network's own centre estimate moved
+    assert torch.equal(after, start) == fix_center  # what the losses see stays the starting one
+    # The frozen copy is not part of the model: checkpoints and the optimizer never see it.
+    assert all(not k.startswith("_center_net") for k in run.forward.state_dict())
+    assert sum(p.numel() for p in run.params) == sum(p.numel() for p in run.model.depth_net.parameters())
 
 
 def test_finetune_resumes_exactly_and_writes_a_normal_checkpoint(photos, joint_ckpt, tmp_path):
