@@ -7,14 +7,16 @@ silhouette). Both need only the photo, its mask and its camera, so an item here 
 those, plus the silhouette's distance transform that L_p samples: no depth, no points.
 
 A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
-and its preprocessing come from the starting checkpoint (``weights``), the depth network adapts
-by default (``train``: the losses reach it end to end through the completion, the BPS gather and
-the back-projection; ``all`` also trains the completion, which L_d + L_p alone degrade: nothing
-in them keeps the unseen back of the object, docs/finetune.md),
-BatchNorm layers keep the checkpoint's running statistics by default (``freeze_bn``), the
-centre (u_c, v_c, z_c) is the starting model's by default (``fix_center``: a frozen copy of the
-starting depth network computes it; the self-supervised terms have no scale anchor, and a centre
-that moves with the adapting network drifts the scale), and
+and its preprocessing come from the starting checkpoint (``weights``). What adapts is ``train``
+(TRAIN_CHOICES): by default the depth network's decoder and depth head only, so the encoder, and
+with it the centre estimate (u_c, v_c, z_c) read from its features, stay exactly as trained. The
+self-supervised terms have no scale anchor (scaling the scene about the camera leaves L_p and
+shrinks L_d), so a centre that moves drifts the scale: trained, it shrank the scene; merely
+untrained, it drifted with the adapting encoder. ``completion`` adapts the completion alone and
+``all`` everything; L_d + L_p alone then degrade the completion (nothing in them keeps the unseen
+back of the object). docs/finetune.md has the measurements. The losses reach the adapting part
+end to end (through the completion, the BPS gather and the back-projection); BatchNorm layers
+keep the checkpoint's running statistics by default (``freeze_bn``), and
 ``best.pt`` is the step with the lowest self-supervised loss on a held-out slice of the
 unlabeled images (the starting weights are scored too, at step 0). last.pt, log.jsonl,
 config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
@@ -35,7 +37,6 @@ Data sources (``FinetuneConfig.data`` = KIND:PATH):
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
@@ -50,7 +51,7 @@ from torch.utils.data import Dataset, DistributedSampler, Subset
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
-from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, load_state, model_config_of
+from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
@@ -59,7 +60,8 @@ STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
 WEIGHT_NAMES = ("partial_to_full", "projection")
-TRAIN_CHOICES = {"depth": ("depth_net",), "all": ("",)}  # FinetuneConfig.train -> the sub-networks that adapt
+# FinetuneConfig.train -> the sub-networks that adapt (parameter-name prefixes; "" = all).
+TRAIN_CHOICES = {"decoder": ("depth_net.decoder", "depth_net.head"), "depth": ("depth_net",), "completion": ("completion",), "all": ("",)}
 ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
 
 
@@ -98,8 +100,7 @@ class FinetuneConfig:
     seed: int = 0  # seeds torch, numpy, python and the data order
     loss_weights: dict[str, float] = field(default_factory=dict)  # partial_to_full / projection (default 1 each)
     freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
-    train: str = "depth"  # which network adapts: depth (the completion stays as trained; L_d then refines the partial cloud, as the paper uses it) | all
-    fix_center: bool = True  # the centre (u_c, v_c, z_c) comes from a frozen copy of the starting depth network: L_d + L_p have no scale anchor
+    train: str = "decoder"  # what adapts: decoder (the depth decoder + head; the encoder and so the centre stay) | depth | completion | all
     val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
     eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
     log_every: int = 10  # write a training record to log.jsonl every this many steps
@@ -305,9 +306,9 @@ def set_finetune_mode(model: nn.Module, training: bool, freeze_bn: bool, compone
     model.eval()
     if not training:
         return
-    for name, child in model.named_children():
+    for name, module in model.named_modules():
         if "" in components or name in components:
-            child.train()
+            module.train()
     if freeze_bn:
         for m in model.modules():
             if isinstance(m, nn.modules.batchnorm._BatchNorm):
@@ -341,22 +342,6 @@ class _FinetuneRun(_Run):
         # The network was built from this very checkpoint's config: every sub-network fits.
         start_path, ckpt = self._start
         return start_path, ckpt, ["depth_net", "completion"], {}
-
-    def _center_net(self) -> nn.Module | None:
-        if not self.cfg.fix_center:
-            return None
-        # The starting weights, also on resume (the origin file, not last.pt's adapted ones).
-        if self.resumed is None:
-            path, ckpt = self._start
-        else:
-            path = Path(self.origin["weights"])
-            ckpt = load_checkpoint(path, map_location="cpu")
-        net = copy.deepcopy(self.model.depth_net)
-        load_state(net, {k[len("depth_net."):]: v for k, v in ckpt["model"].items() if k.startswith("depth_net.")}, path)
-        net.to(self.device).eval()
-        for p in net.parameters():
-            p.requires_grad_(False)
-        return net
 
     def _trained_components(self) -> tuple[str, ...]:
         return TRAIN_CHOICES[self.cfg.train]

@@ -289,7 +289,7 @@ class _Run:
             self.step = int(self.resumed["step"])
             metrics = self.resumed.get("metrics") or {}
             self.best = dict(metrics.get("best") or self.best)
-        self.forward = StageForward(self.model, cfg.stage, center_net=self._center_net())
+        self.forward = StageForward(self.model, cfg.stage)
         self.ddp: nn.Module = self.forward
         if self.ctx.distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
@@ -300,10 +300,6 @@ class _Run:
     def _trained_components(self) -> tuple[str, ...]:
         """Sub-networks the optimizer updates ("" = all): the stage's."""
         return trained_components(self.cfg.stage)
-
-    def _center_net(self) -> nn.Module | None:
-        """A frozen network that supplies the centre code in place of the model's (supervised stages: none)."""
-        return None
 
     def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
         ckpt = load_checkpoint(path, map_location="cpu")

@@ -156,15 +156,10 @@ class StageForward(nn.Module):
     batch: the collated TrainingSamples dict (see training/samples.py), on the model's device.
     """
 
-    def __init__(self, model: nn.Module, stage: str, center_net: nn.Module | None = None) -> None:
+    def __init__(self, model: nn.Module, stage: str) -> None:
         super().__init__()
         self.model = model
         self.stage = stage
-        # Fine-tuning without ground truth: L_p does not change and L_d shrinks by s^2 when the
-        # scene is scaled by s about the camera (z_c and d_rel together), so a centre estimate
-        # that may move drifts the scale (docs/finetune.md). center_net, a frozen depth network
-        # outside the model's parameters, then supplies the centre code instead.
-        self._center_net = [center_net] if center_net is not None else []  # a list: not a registered sub-module
 
     def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         m = self.model
@@ -179,9 +174,4 @@ class StageForward(nn.Module):
         if self.stage in ("completion", "pcn"):
             partial, valid = backproject_object(batch["gt_depth_rel"][:, 0], batch["mask"][:, 0], batch["K"], batch["gt_center"])
             return m.complete(partial, valid)
-        if self._center_net:
-            with torch.no_grad():
-                _, code = self._center_net[0](batch["image"], batch["mask"])
-            depth, _ = m.depth_net(batch["image"], batch["mask"])
-            return m.forward_from_depth(depth, code, batch["mask"], batch["K"])
         return m(batch["image"], batch["mask"], batch["K"])

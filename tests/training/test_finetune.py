@@ -181,7 +181,7 @@ def test_held_out_slice_and_config_errors():
     with pytest.raises(ValueError, match="weights"):
         FinetuneConfig(data="folder:x", out="o").validate()
     with pytest.raises(ValueError, match="train must be one of"):
-        FinetuneConfig(data="folder:x", weights="w", out="o", train="completion").validate()
+        FinetuneConfig(data="folder:x", weights="w", out="o", train="encoder").validate()
     cfg = FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"projection": 0.5})
     assert FinetuneConfig.from_dict(cfg.to_dict()) == cfg and cfg.to_dict()["stage"] == "finetune"
 
@@ -199,7 +199,7 @@ def _built_run(cfg):
 
 # The tiny network's completion is barely trained: its full cloud hardly follows the partial one,
 # so the depth network alone moves the loss slowly (measured: -3 % in 20 steps; all: -60 % in 2).
-@pytest.mark.parametrize("freeze_bn, steps, train, ratio", [(True, 20, "depth", 0.985), (False, 2, "all", 0.8)])
+@pytest.mark.parametrize("freeze_bn, steps, train, ratio", [(True, 20, "depth", 0.985), (False, 2, "all", 0.8), (True, 20, "decoder", 0.99)])
 def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, joint_ckpt, tmp_path, freeze_bn, steps, train, ratio):
     from torch.utils.data import default_collate
 
@@ -225,32 +225,16 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
     after = run.model.state_dict()
     moved = {k.split(".")[0] for k in before if before[k].is_floating_point() and not torch.equal(before[k], after[k])}
     # The losses reach the depth network end to end; the completion adapts only with train="all".
-    assert moved == ({"depth_net"} if train == "depth" else {"depth_net", "completion"})
-    assert all(m.training is False for m in run.model.completion.modules()) == (train == "depth")
+    moved_parts = {k.rsplit(".", 2)[0] if k.startswith("depth_net.") else k.split(".")[0] for k in before
+                   if before[k].is_floating_point() and not torch.equal(before[k], after[k])}
+    if train == "decoder":
+        assert moved == {"depth_net"} and all(k.startswith(("depth_net.decoder", "depth_net.head")) for k in moved_parts)
+        assert not any(m.training for m in run.model.depth_net.encoder.modules())
+    else:
+        assert moved == ({"depth_net"} if train == "depth" else {"depth_net", "completion"})
+    assert all(m.training is False for m in run.model.completion.modules()) == (train != "all")
     stats = [k for k in before if k.endswith("running_mean")]
     assert stats and all(torch.equal(before[k], after[k]) for k in stats) == freeze_bn
-
-
-@pytest.mark.parametrize("fix_center", [True, False])
-def test_fix_center_takes_the_centre_from_the_frozen_starting_network(photos, joint_ckpt, tmp_path, fix_center):
-    from torch.utils.data import default_collate
-
-    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", fix_center=fix_center))
-    batch = default_collate([run.train_set[i] for i in range(2)])
-    run._set_mode(False)
-    with torch.no_grad():
-        start = run.forward(batch)["center"].clone()
-    for _ in range(3):
-        run.train_step(batch)
-    run._set_mode(False)
-    with torch.no_grad():
-        after = run.forward(batch)["center"]
-        own = run.model(batch["image"], batch["mask"], batch["K"])["center"]
-    assert not torch.equal(own, start)  # the adapting network's own centre estimate moved
-    assert torch.equal(after, start) == fix_center  # what the losses see stays the starting one
-    # The frozen copy is not part of the model: checkpoints and the optimizer never see it.
-    assert all(not k.startswith("_center_net") for k in run.forward.state_dict())
-    assert sum(p.numel() for p in run.params) == sum(p.numel() for p in run.model.depth_net.parameters())
 
 
 def test_finetune_resumes_exactly_and_writes_a_normal_checkpoint(photos, joint_ckpt, tmp_path):
