@@ -30,7 +30,7 @@ def finetune(
     warmup_steps: int = typer.Option(0, "--warmup-steps", help="Linear learning-rate warm-up steps."),
     grad_clip: float = typer.Option(0.0, "--grad-clip", help="Clip the gradient norm to this; 0 = off."),
     seed: int = typer.Option(0, "--seed", help="Seed of the data order."),
-    loss_weights: list[str] = typer.Option(None, "--weight", metavar="NAME=VALUE", help="partial_to_full=VALUE,projection=VALUE (default 1 each; repeatable)."),
+    loss_weights: list[str] = typer.Option(None, "--weight", metavar="NAME=VALUE", help="partial_to_full=V, projection=V (default 1 each), coverage=V (ours; default 0); repeatable."),
     freeze_bn: bool = typer.Option(True, "--freeze-bn/--update-bn", help="Keep BatchNorm running statistics (default) or update them."),
     train: str = typer.Option("decoder", "--train", help="What adapts: decoder (depth decoder + head; default: the encoder and the centre stay), depth, completion or all."),
     val_fraction: float = typer.Option(0.1, "--val-fraction", help="Held-out share of the images that picks best.pt; 0 = none."),

@@ -19,7 +19,7 @@ import torch
 from pc_from_image.losses.chamfer import chamfer_loss
 from pc_from_image.losses.depth import center_loss, depth_loss
 from pc_from_image.losses.grid_targets import confidence_loss, delta_loss, grid_targets
-from pc_from_image.losses.refinement import partial_to_full_loss, projection_loss
+from pc_from_image.losses.refinement import coverage_loss, partial_to_full_loss, projection_loss
 
 
 @dataclass
@@ -34,6 +34,7 @@ class LossWeights:
     confidence: float = 1.0  # grid confidence head, BCE against the Gaussian distance target
     partial_to_full: float = 1.0  # L_d, eq. 2 (joint stage)
     projection: float = 1.0  # L_p, eq. 3 (joint stage)
+    coverage: float = 0.0  # silhouette coverage, L_p's reverse (ours, not the paper's): every mask pixel near a projected point
     confidence_sigma: float | None = None  # width of the confidence target, object units; None = 2 / k
 
     @classmethod
@@ -107,6 +108,11 @@ def joint_loss(
             _need(batch, "K", "projection", "batch"),
             _need(batch, "mask", "projection", "batch"),
             batch.get("silhouette_dt"),
+        )
+    if w.coverage:
+        center = outputs["center"] if "center" in outputs else _need(batch, "gt_center", "coverage", "batch")
+        parts["coverage"] = coverage_loss(
+            _need(outputs, "points", "coverage", "outputs"), center, _need(batch, "K", "coverage", "batch"), _need(batch, "mask", "coverage", "batch")
         )
     if not parts:
         raise ValueError("all loss weights are zero")

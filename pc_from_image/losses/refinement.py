@@ -12,6 +12,11 @@ Points beyond the image border take the border value plus their distance to the 
 rectangle (an upper bound of the true distance, continuous across the border, and still
 pulling inward). Distances are in units of half the crop side (2 / S per pixel), so that one
 unit is about one object radius; the mean is over the N points (those inside contribute 0).
+
+Coverage (ours, not in the paper): L_p is one-sided, so a cloud that shrinks inside the
+silhouette pays nothing. ``coverage_loss`` is the reverse direction: every silhouette pixel
+centre to its nearest projected (front) point, squared, in the same units, averaged over the
+silhouette. Together the two are a 2D Chamfer between the silhouette and the cloud's projection.
 """
 
 from __future__ import annotations
@@ -122,3 +127,41 @@ def projection_loss(
     front = cam[..., 2] > _FRONT_EPS
     pen = torch.where(front, pen, torch.zeros_like(pen))
     return pen.mean()
+
+
+def coverage_loss(points: torch.Tensor, center: torch.Tensor, K: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean over silhouette pixels of (2 / max(H, W) * distance to the nearest projected point)^2.
+
+    points: (B, N, 3) object frame; center: (B, 3); K: (B, 4) crop intrinsics; mask: (B, 1, H, W)
+    or (B, H, W). Pixel (u, v) has its centre at (u + 0.5, v + 0.5). Points at or behind the camera
+    are left out; an image with an empty mask or no point in front is skipped (0 if all are).
+    Differentiable w.r.t. points and center (nearest index without gradient).
+    """
+    if mask.dim() == 4:
+        if mask.shape[1] != 1:
+            raise ValueError(f"mask must be (B, 1, H, W) or (B, H, W), got {tuple(mask.shape)}")
+        mask = mask[:, 0]
+    if mask.dim() != 3 or mask.shape[0] != points.shape[0]:
+        raise ValueError(f"mask must be (B={points.shape[0]}, H, W), got {tuple(mask.shape)}")
+    on = mask > 0.5 if mask.dtype != torch.bool else mask
+    cam = object_to_camera(points, center, K)
+    uv = project(cam, K)
+    front = cam[..., 2] > _FRONT_EPS
+    counts = on.flatten(1).sum(1)
+    n_pix = int(counts.max()) if counts.numel() else 0
+    if n_pix == 0:
+        return (points * 0.0).sum()
+    pix = torch.zeros(points.shape[0], n_pix, 3, dtype=points.dtype, device=points.device)
+    valid_pix = torch.zeros(points.shape[0], n_pix, dtype=torch.bool, device=points.device)
+    for b in range(points.shape[0]):
+        vu = torch.nonzero(on[b]).to(points.dtype)  # (P, 2) rows (v, u)
+        pix[b, : len(vu), 0] = vu[:, 1] + 0.5
+        pix[b, : len(vu), 1] = vu[:, 0] + 0.5
+        valid_pix[b, : len(vu)] = True
+    keep = (counts > 0) & front.any(1)
+    if not bool(keep.any()):
+        return (points * 0.0).sum()
+    flat_uv = torch.cat([uv, torch.zeros_like(uv[..., :1])], dim=-1)
+    d2 = nearest_sq_dists(pix[keep], flat_uv[keep], valid_a=valid_pix[keep], valid_b=front[keep])
+    scale2 = (2.0 / max(mask.shape[1:])) ** 2
+    return (scale2 * d2.sum(1) / counts[keep].to(d2.dtype)).mean()

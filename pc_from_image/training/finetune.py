@@ -59,7 +59,8 @@ from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
 STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
-WEIGHT_NAMES = ("partial_to_full", "projection")
+WEIGHT_DEFAULTS = {"partial_to_full": 1.0, "projection": 1.0, "coverage": 0.0}  # L_d, L_p (the paper's), coverage (ours, off)
+WEIGHT_NAMES = tuple(WEIGHT_DEFAULTS)
 # FinetuneConfig.train -> the sub-networks that adapt (parameter-name prefixes; "" = all).
 TRAIN_CHOICES = {"decoder": ("depth_net.decoder", "depth_net.head"), "depth": ("depth_net",), "completion": ("completion",), "all": ("",)}
 ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
@@ -160,12 +161,12 @@ class FinetuneConfig:
             raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
         unknown = sorted(set(self.loss_weights) - set(WEIGHT_NAMES))
         if unknown:
-            raise ValueError(f"loss_weights: {unknown} need ground truth; fine-tuning has partial_to_full and projection only")
+            raise ValueError(f"loss_weights: {unknown} need ground truth; fine-tuning has {', '.join(WEIGHT_NAMES)} only")
         for name, value in self.loss_weights.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
                 raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
-        if not any(self.loss_weights.get(n, 1.0) for n in WEIGHT_NAMES):
-            raise ValueError("loss_weights: partial_to_full and projection are both 0; nothing to minimise")
+        if not any(self.loss_weights.get(n, d) for n, d in WEIGHT_DEFAULTS.items()):
+            raise ValueError(f"loss_weights: {', '.join(WEIGHT_NAMES)} are all 0; nothing to minimise")
         self.focal().validate()
         return self
 

@@ -80,9 +80,9 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
         raise ValueError("stage depth runs the depth network only: it supports the depth and center loss weights")
     if stage == "finetune":
         if any(getattr(w, n) for n in _GT_TERMS):
-            raise ValueError("stage finetune has no ground truth: it supports the partial_to_full and projection loss weights only")
-        if not (w.partial_to_full or w.projection):
-            raise ValueError("stage finetune: loss weights partial_to_full and projection are both 0; nothing to minimise")
+            raise ValueError("stage finetune has no ground truth: it supports the partial_to_full, projection and coverage loss weights only")
+        if not (w.partial_to_full or w.projection or w.coverage):
+            raise ValueError("stage finetune: loss weights partial_to_full, projection and coverage are all 0; nothing to minimise")
     if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "center", "partial_to_full")):
         raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, center and partial_to_full must be 0")
     return w

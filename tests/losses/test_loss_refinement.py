@@ -178,3 +178,43 @@ def test_scaling_the_scene_about_the_camera_leaves_lp_and_shrinks_ld():
         shrunk[:, 2] *= scale
         assert math.isclose(projection_loss(scale * full, shrunk, K, mask).item(), lp.item(), rel_tol=1e-9)
         assert math.isclose(partial_to_full_loss(scale * partial, valid, scale * full).item(), scale**2 * ld.item(), rel_tol=1e-9)
+
+
+def test_coverage_loss_matches_loop_and_has_gradients():
+    from pc_from_image.losses.refinement import coverage_loss
+
+    torch.manual_seed(8)
+    s = 12
+    mask = torch.zeros(2, 1, s, s)
+    mask[0, 0, 3:9, 4:10] = 1
+    mask[1, 0, 1:5, 2:11] = 1
+    K = torch.tensor([[14.0, 15.0, 6.1, 5.9], [13.0, 13.0, 6.0, 6.2]], dtype=torch.float64)
+    center = torch.tensor([[6.3, 5.7, 2.7], [5.8, 6.1, 3.1]], dtype=torch.float64)
+    points = torch.randn(2, 9, 3, dtype=torch.float64) * 0.6
+    points[0, 0] = torch.tensor([0.0, 0.0, -5.0], dtype=torch.float64)  # behind the camera: left out
+    got = coverage_loss(points, center, K, mask)
+    want = []
+    for b in range(2):
+        fx, fy, cx, cy = K[b].tolist()
+        u_c, v_c, z_c = center[b].tolist()
+        c = [(u_c - cx) / fx * z_c, (v_c - cy) / fy * z_c, z_c]
+        proj = []
+        for n in range(9):
+            x, y, z = (points[b, n, i].item() + c[i] for i in range(3))
+            if z > 1e-3:
+                proj.append((fx * x / z + cx, fy * y / z + cy))
+        total, count = 0.0, 0
+        for v in range(s):
+            for u in range(s):
+                if mask[b, 0, v, u] > 0:
+                    total += min((u + 0.5 - pu) ** 2 + (v + 0.5 - pv) ** 2 for pu, pv in proj) * (2.0 / s) ** 2
+                    count += 1
+        want.append(total / count)
+    assert math.isclose(got.item(), sum(want) / 2, rel_tol=1e-9)
+    # A cloud that shrinks inside the silhouette pays L_p = 0 but coverage > 0, and more as it shrinks.
+    shrunk = [coverage_loss(f * points[1:, 1:], center[1:], K[1:], mask[1:]).item() for f in (1.0, 0.3, 0.05)]
+    assert shrunk[0] < shrunk[1] < shrunk[2]
+    p = points.clone().requires_grad_(True)
+    c = center.clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda p, c: coverage_loss(p, c, K, mask), (p, c), eps=1e-6, atol=1e-7)
+    assert coverage_loss(points, center, K, torch.zeros_like(mask)).item() == 0.0

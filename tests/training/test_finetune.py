@@ -176,7 +176,7 @@ def test_held_out_slice_and_config_errors():
             parse_data_spec(bad)
     with pytest.raises(ValueError, match="need ground truth"):
         FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"chamfer": 1.0}).validate()
-    with pytest.raises(ValueError, match="both 0"):
+    with pytest.raises(ValueError, match="all 0"):
         FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"partial_to_full": 0, "projection": 0}).validate()
     with pytest.raises(ValueError, match="weights"):
         FinetuneConfig(data="folder:x", out="o").validate()
