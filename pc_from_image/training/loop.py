@@ -13,6 +13,8 @@ resumed equal N + M steps in one go.
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import math
 import time
@@ -62,7 +64,7 @@ CONFIG = "config.json"
 _PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 # Short names keep the progress line within a terminal; log.jsonl has the full names.
 _SHORT = {"total": "loss", "depth": "dep", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
-          "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp"}
+          "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp", "coverage": "cov"}
 
 
 def choose_init_sources(inits: list[tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]]) -> list[list[str]]:
@@ -412,8 +414,7 @@ class _Run:
 
     def _term_names(self) -> list[str]:
         w = self.weights
-        names = [n for n in ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection") if getattr(w, n)]
-        return names
+        return [f.name for f in dataclasses.fields(w) if f.name != "confidence_sigma" and getattr(w, f.name)]
 
     # --- the loop -------------------------------------------------------------------------------
 

@@ -52,3 +52,25 @@ def test_robustness_noise_sweep_degrades_with_lower_psnr(tiny, tmp_path):
     by = {r["setting"]["depth_noise_psnr"]: r["means"]["depth MAE x10"] for r in report["rows"]}
     assert abs(by[20.0] - clean) > abs(by[50.0] - clean)
     assert (tmp_path / "noise.png").exists() and "| 20 dB |" in (tmp_path / "noise.md").read_text()
+
+
+def test_paired_statistics_match_scipy():
+    from scipy import stats
+
+    from paired import paired_stats, sign_test_p
+
+    rng = __import__("numpy").random.default_rng(4)
+    a = rng.gamma(2.0, 10.0, 60).tolist()
+    b = [x + d for x, d in zip(a, rng.normal(-1.0, 3.0, 60))]
+    b[0] = a[0]  # a tie: counted in neither direction
+    st = paired_stats(a, b, higher_is_better=False)
+    t_ref = stats.ttest_rel(b, a)
+    assert st["t"] == pytest.approx(t_ref.statistic, rel=1e-9)
+    wins = sum(y < x for x, y in zip(a, b))
+    losses = sum(y > x for x, y in zip(a, b))
+    assert st["better"] == pytest.approx(wins / 60)
+    assert st["p_sign"] == pytest.approx(stats.binomtest(wins, wins + losses, 0.5).pvalue, rel=1e-9)
+    assert sign_test_p(5, 5) == 1.0 and sign_test_p(0, 0) == 1.0
+    assert paired_stats(a, b, higher_is_better=True)["better"] == pytest.approx(losses / 60)
+    with pytest.raises(ValueError, match="equally long"):
+        paired_stats([1.0, 2.0], [1.0], False)
