@@ -1,12 +1,12 @@
 #!/bin/bash
 # Every evaluation behind docs/results.md; `bench/ablations/evaluate_all.sh PART...` runs the named parts
-# (main oracle encoders refinement robustness shift), no argument = all. Outputs: docs/results/.
+# (main oracle encoders refinement robustness shift shift-high), no argument = all. Outputs: docs/results/.
 set -e
 cd "$(dirname "$0")/../.."
 PY=.venv/bin/python
 D=data_out/synth13
 M="$PY bench/ablations/methods.py --data $D --out docs/results"
-parts=${*:-main oracle encoders refinement robustness shift}
+parts=${*:-main oracle encoders refinement robustness shift shift-high}
 for part in $parts; do
   echo "== $part $(date -u +%T)"
   case $part in
@@ -28,6 +28,19 @@ for part in $parts; do
             --data data_out/shifted --out docs/results --limit 260 \
             --method "before (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
             --method "fine-tuned, last=runs/ft-shifted/last.pt" ;;
+    shift-high) H=data_out/shifted-high
+            $PY bench/ablations/methods.py --name shift-high --title "Viewpoint + appearance shift: fine-tuning variants (260 shifted-high test views)" \
+            --data $H --out docs/results --limit 260 \
+            --method "before=weights/pcfi-cpu-synth13.pt" --method "all, Ld+Lp=runs/ft-high/last.pt" \
+            --method "depth, centre detached=runs/ft-high-depth/last.pt" --method "depth, centre from a frozen copy=runs/ft-high-fix/last.pt" \
+            --method "depth, BN updated, lr 3e-6=runs/ft-high-bn/last.pt" --method "decoder, Ld+Lp=runs/ft-high-dec/last.pt" \
+            --method "completion, Lp=runs/ft-high-lp/last.pt" --method "completion, Lp+coverage=runs/ft-high-cov/last.pt" \
+            --method "completion, Lp+coverage, 600 steps=runs/ft-high-cov600/last.pt"
+            # The paired test of the default recipe (completion, Lp + coverage, 200 steps) on every test view (564):
+            for w in before=weights/pcfi-cpu-synth13.pt after=runs/ft-high-cov/last.pt; do
+              .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split test --out "eval_out/shift-high-${w%%=*}" --no-progress > /dev/null
+            done
+            $PY bench/ablations/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
     *) echo "unknown part $part"; exit 2 ;;
   esac
 done

@@ -8,15 +8,18 @@ those, plus the silhouette's distance transform that L_p samples: no depth, no p
 
 A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
 and its preprocessing come from the starting checkpoint (``weights``). What adapts is ``train``
-(TRAIN_CHOICES): by default the depth network's decoder and depth head only, so the encoder, and
-with it the centre estimate (u_c, v_c, z_c) read from its features, stay exactly as trained. The
-self-supervised terms have no scale anchor (scaling the scene about the camera leaves L_p and
-shrinks L_d), so a centre that moves drifts the scale: trained, it shrank the scene; merely
-untrained, it drifted with the adapting encoder. ``completion`` adapts the completion alone and
-``all`` everything; L_d + L_p alone then degrade the completion (nothing in them keeps the unseen
-back of the object). docs/finetune.md has the measurements. The losses reach the adapting part
-end to end (through the completion, the BPS gather and the back-projection); BatchNorm layers
-keep the checkpoint's running statistics by default (``freeze_bn``), and
+(TRAIN_CHOICES), and with which terms is ``loss_weights`` over stages.FINETUNE_WEIGHTS. The
+default is the one recipe that lowered the Chamfer distance under a measured domain shift
+(docs/results.md section 6): the completion network alone, with L_p and its reverse, silhouette
+coverage (losses/refinement.py); the depth network, and with it the centre estimate, stays as
+trained. The paper's L_d made things worse in every variant tried: it is one-sided (partial ->
+full), so moving completed points onto the visible surface lowers it and nothing keeps the
+unseen back of the object; and the self-supervised terms have no scale anchor (scaling the
+scene about the camera leaves L_p and shrinks L_d), so a centre that adapts drifts the scale.
+``decoder`` adapts the depth decoder and head only (the encoder, and so the centre, stay),
+``depth`` the whole depth network, ``all`` everything. The losses reach the adapting part end
+to end (through the completion, the BPS gather and the back-projection); BatchNorm layers keep
+the checkpoint's running statistics by default (``freeze_bn``), and
 ``best.pt`` is the step with the lowest self-supervised loss on a held-out slice of the
 unlabeled images (the starting weights are scored too, at step 0). last.pt, log.jsonl,
 config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
@@ -55,12 +58,12 @@ from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, 
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
+from pc_from_image.training.stages import FINETUNE_WEIGHTS
 
 STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
-WEIGHT_DEFAULTS = {"partial_to_full": 1.0, "projection": 1.0, "coverage": 0.0}  # L_d, L_p (the paper's), coverage (ours, off)
-WEIGHT_NAMES = tuple(WEIGHT_DEFAULTS)
+WEIGHT_NAMES = tuple(FINETUNE_WEIGHTS)  # L_d, L_p (the paper's eqs. 2, 3) and silhouette coverage (ours)
 # FinetuneConfig.train -> the sub-networks that adapt (parameter-name prefixes; "" = all).
 TRAIN_CHOICES = {"decoder": ("depth_net.decoder", "depth_net.head"), "depth": ("depth_net",), "completion": ("completion",), "all": ("",)}
 ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
@@ -99,9 +102,9 @@ class FinetuneConfig:
     warmup_steps: int = 0  # linear learning-rate warm-up from 0 over this many steps
     grad_clip: float = 0.0  # clip the global gradient norm to this value; 0 = off
     seed: int = 0  # seeds torch, numpy, python and the data order
-    loss_weights: dict[str, float] = field(default_factory=dict)  # partial_to_full / projection (default 1 each)
+    loss_weights: dict[str, float] = field(default_factory=dict)  # overrides of FINETUNE_WEIGHTS: partial_to_full 0, projection 1, coverage 1
     freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
-    train: str = "decoder"  # what adapts: decoder (the depth decoder + head; the encoder and so the centre stay) | depth | completion | all
+    train: str = "completion"  # what adapts: completion (default) | decoder (depth decoder + head; the encoder and so the centre stay) | depth | all
     val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
     eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
     log_every: int = 10  # write a training record to log.jsonl every this many steps
@@ -165,7 +168,7 @@ class FinetuneConfig:
         for name, value in self.loss_weights.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
                 raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
-        if not any(self.loss_weights.get(n, d) for n, d in WEIGHT_DEFAULTS.items()):
+        if not any(self.loss_weights.get(n, d) for n, d in FINETUNE_WEIGHTS.items()):
             raise ValueError(f"loss_weights: {', '.join(WEIGHT_NAMES)} are all 0; nothing to minimise")
         self.focal().validate()
         return self

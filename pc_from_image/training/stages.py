@@ -29,6 +29,11 @@ from pc_from_image.losses.joint import LossWeights, joint_loss
 from pc_from_image.training.config import TrainConfig, apply_overrides
 
 _GRID_TERMS = ("delta", "confidence")
+# Fine-tuning's default terms (no ground truth). Measured on a viewpoint + appearance shift
+# (docs/results.md section 6): the paper's L_d + L_p made the Chamfer distance worse whatever
+# adapted; L_p with its reverse, silhouette coverage, on the completion alone was the one recipe
+# that lowered it. L_d stays available (--weight partial_to_full=1).
+FINETUNE_WEIGHTS = {"partial_to_full": 0.0, "projection": 1.0, "coverage": 1.0}
 _GT_TERMS = ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")  # need ground truth
 
 
@@ -65,7 +70,8 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
         w.chamfer = 1.0
     elif stage == "finetune":
         w = LossWeights(**{f.name: 0.0 for f in dataclasses.fields(LossWeights) if f.name != "confidence_sigma"})
-        w.partial_to_full = w.projection = 1.0
+        for name, value in FINETUNE_WEIGHTS.items():
+            setattr(w, name, value)
     else:
         raise ValueError(f"unknown stage {stage!r}")
     if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "pcn":

@@ -177,7 +177,7 @@ def test_held_out_slice_and_config_errors():
     with pytest.raises(ValueError, match="need ground truth"):
         FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"chamfer": 1.0}).validate()
     with pytest.raises(ValueError, match="all 0"):
-        FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"partial_to_full": 0, "projection": 0}).validate()
+        FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"projection": 0, "coverage": 0}).validate()
     with pytest.raises(ValueError, match="weights"):
         FinetuneConfig(data="folder:x", out="o").validate()
     with pytest.raises(ValueError, match="train must be one of"):
@@ -199,16 +199,21 @@ def _built_run(cfg):
 
 # The tiny network's completion is barely trained: its full cloud hardly follows the partial one,
 # so the depth network alone moves the loss slowly (measured: -3 % in 20 steps; all: -60 % in 2).
-@pytest.mark.parametrize("freeze_bn, steps, train, ratio", [(True, 20, "depth", 0.985), (False, 2, "all", 0.8), (True, 20, "decoder", 0.99)])
-def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, joint_ckpt, tmp_path, freeze_bn, steps, train, ratio):
+PAPER = {"partial_to_full": 1.0, "projection": 1.0, "coverage": 0.0}
+
+
+@pytest.mark.parametrize("freeze_bn, steps, train, weights, ratio", [
+    (True, 20, "depth", PAPER, 0.985), (False, 2, "all", PAPER, 0.8), (True, 20, "decoder", PAPER, 0.99),
+    (True, 5, "completion", {}, 0.8)])
+def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, joint_ckpt, tmp_path, freeze_bn, steps, train, weights, ratio):
     from torch.utils.data import default_collate
 
-    from pc_from_image.training.stages import stage_loss
+    from pc_from_image.training.stages import FINETUNE_WEIGHTS, stage_loss
 
-    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", freeze_bn=freeze_bn, train=train))
-    assert run.weights.to_dict() | {"partial_to_full": 0, "projection": 0, "confidence_sigma": None} == {
-        k: (None if k == "confidence_sigma" else 0.0) for k in run.weights.to_dict()}
-    assert run.weights.partial_to_full == run.weights.projection == 1.0
+    run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", freeze_bn=freeze_bn, train=train, loss_weights=weights))
+    terms = {**FINETUNE_WEIGHTS, **weights}
+    assert {k: v for k, v in run.weights.to_dict().items() if k != "confidence_sigma"} == {
+        k: terms.get(k, 0.0) for k in run.weights.to_dict() if k != "confidence_sigma"}
     batch = default_collate([run.train_set[i] for i in range(2)])
     before = {k: v.clone() for k, v in run.model.state_dict().items()}
 
@@ -230,9 +235,11 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
     if train == "decoder":
         assert moved == {"depth_net"} and all(k.startswith(("depth_net.decoder", "depth_net.head")) for k in moved_parts)
         assert not any(m.training for m in run.model.depth_net.encoder.modules())
+    elif train == "completion":
+        assert moved == {"completion"} and not any(m.training for m in run.model.depth_net.modules())
     else:
         assert moved == ({"depth_net"} if train == "depth" else {"depth_net", "completion"})
-    assert all(m.training is False for m in run.model.completion.modules()) == (train != "all")
+    assert all(m.training is False for m in run.model.completion.modules()) == (train not in ("all", "completion"))
     stats = [k for k in before if k.endswith("running_mean")]
     assert stats and all(torch.equal(before[k], after[k]) for k in stats) == freeze_bn
 
@@ -255,7 +262,7 @@ def test_finetune_resumes_exactly_and_writes_a_normal_checkpoint(photos, joint_c
     assert a["preprocessing"] == start["preprocessing"] and a["config"]["model"] == start["config"]["model"]
     log = [json.loads(line) for line in (tmp_path / "full" / "log.jsonl").read_text().splitlines()]
     vals = [r for r in log if r["event"] == "val"]
-    assert [r["step"] for r in vals] == [0, 4] and all(set(r["metrics"]) == {"total", "partial_to_full", "projection"} for r in vals)
+    assert [r["step"] for r in vals] == [0, 4] and all(set(r["metrics"]) == {"total", "coverage", "projection"} for r in vals)
     start_rec = next(r for r in log if r["event"] == "start")
     assert start_rec["train_views"] == 6 and start_rec["val_views"] == 2
     best = load_checkpoint(tmp_path / "full" / "best.pt")
