@@ -35,6 +35,34 @@ def deconv2d_x2(cin: int, cout: int, norm: str) -> nn.Sequential:
     return conv_block(conv, cout, norm, 2)
 
 
+_CONVS = (nn.Conv1d, nn.Conv2d, nn.Conv3d, nn.ConvTranspose1d, nn.ConvTranspose2d, nn.ConvTranspose3d)
+
+
+def fuse_conv_batchnorm(module: nn.Module) -> int:
+    """Fold every BatchNorm that directly follows a conv in an nn.Sequential into that conv (eval only).
+
+    In eval mode BatchNorm is a per-channel affine map of the conv's output, so the conv's weight
+    and bias can absorb it: one pass over the activations less per block (the depth and completion
+    networks spend ~10 % of a CPU forward in batch_norm). The BatchNorm becomes nn.Identity. Changes
+    ``module`` in place and returns the number of pairs fused. Raises ValueError in train mode,
+    where BatchNorm uses batch statistics and cannot be folded.
+    """
+    if module.training:
+        raise ValueError("fuse_conv_batchnorm needs eval mode (BatchNorm with its running statistics); call .eval() first")
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    fused = 0
+    for seq in [m for m in module.modules() if isinstance(m, nn.Sequential)]:
+        for i in range(len(seq) - 1):
+            conv, bn = seq[i], seq[i + 1]
+            if isinstance(conv, _CONVS) and isinstance(bn, nn.modules.batchnorm._BatchNorm) and bn.track_running_stats:
+                transpose = isinstance(conv, (nn.ConvTranspose1d, nn.ConvTranspose2d, nn.ConvTranspose3d))
+                seq[i] = fuse_conv_bn_eval(conv, bn, transpose=transpose)
+                seq[i + 1] = nn.Identity()
+                fused += 1
+    return fused
+
+
 class SharedMLP(nn.Module):
     """Per-point MLP on (B, N, C_in) -> (B, N, C_out); ReLU between layers, none after the last.
 

@@ -14,6 +14,7 @@ from pc_from_image.config import ModelConfig
 from pc_from_image.encoding.bps import bps_encode
 from pc_from_image.geometry.projection import backproject_object
 from pc_from_image.models.baselines.pcn import PCNCompletion
+from pc_from_image.models.blocks import fuse_conv_batchnorm
 from pc_from_image.models.completion import GridCompletion
 from pc_from_image.models.depth import DepthNet, center_from_code
 
@@ -54,9 +55,12 @@ class DepthIntermediationNet(nn.Module):
         return out
 
     def for_inference(self) -> "DepthIntermediationNet":
-        """Eval mode, and on the CPU the depth network in channels-last memory format (same outputs
-        up to float rounding, faster convolutions: docs/profile.md). Returns self."""
+        """Eval mode, every BatchNorm folded into the conv before it (models.blocks.fuse_conv_batchnorm),
+        and on the CPU the depth network in channels-last memory format: same outputs up to float
+        rounding, faster (docs/profile.md). The fused network is for inference only: its
+        state_dict no longer matches a checkpoint's. Returns self."""
         self.eval()
+        fuse_conv_batchnorm(self)
         if next(self.parameters()).device.type == "cpu":
             self.depth_net.to(memory_format=torch.channels_last)
         return self

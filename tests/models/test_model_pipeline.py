@@ -106,11 +106,19 @@ def test_later_losses_reach_the_depth_network(tiny, ellipsoids, term):
 def test_for_inference_uses_channels_last_and_gives_the_same_outputs(tiny, ellipsoids):
     torch.manual_seed(0)
     net = DepthIntermediationNet(tiny).eval()
+    for m in net.modules():  # trained-looking BatchNorm statistics, so that folding them matters
+        if isinstance(m, torch.nn.modules.batchnorm._BatchNorm):
+            m.running_mean.uniform_(-0.5, 0.5)
+            m.running_var.uniform_(0.5, 2.0)
+            m.weight.data.uniform_(0.5, 1.5)
+            m.bias.data.uniform_(-0.2, 0.2)
+    n_bn = sum(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for m in net.modules())
     with torch.inference_mode():
         ref = _run(net, ellipsoids)
     assert not net.depth_net._channels_last()
     assert net.for_inference() is net and not net.training
     assert net.depth_net._channels_last()
+    assert n_bn > 0 and not any(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for m in net.modules())  # all folded
     with torch.inference_mode():
         fast = _run(net, ellipsoids)
     for key in ("depth_rel", "center", "points"):
