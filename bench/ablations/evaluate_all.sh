@@ -6,12 +6,17 @@ cd "$(dirname "$0")/../.."
 PY=.venv/bin/python
 D=data_out/synth13
 M="$PY bench/ablations/methods.py --data $D --out docs/results"
+# Sections 2-6 of docs/results.md were measured with the interim release (sha256 c97e4457...), which
+# every fine-tuning run started from; recreate it with
+#   git show 8cae621:weights/pcfi-cpu-synth13.pt > runs/interim-pcfi-cpu-synth13.pt
+I=runs/interim-pcfi-cpu-synth13.pt
 parts=${*:-main oracle encoders refinement robustness shift shift-high}
 for part in $parts; do
   echo "== $part $(date -u +%T)"
   case $part in
-    main) $M --name main --title "Depth intermediation vs PSGN (same data, PSGN given more wall clock)" --limit 390 \
+    main) $M --name main --title "Depth intermediation vs PSGN (same data)" --limit 390 \
             --method "ours (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
+            --method "ours, interim (102.7 min)=$I" \
             --method "PSGN, 106 min=weights/psgn-cpu-synth13.pt" \
             --method "PSGN, first 35 min (step 6000)=runs/cpu-psgn/step6000.pt" ;;
     oracle) $M --name oracle --title "Completion alone, from the ground-truth depth (oracle)" --limit 130 --depth-source gt \
@@ -23,21 +28,21 @@ for part in $parts; do
     refinement) $M --name refinement --title "3D-2D refinement: 250 joint steps with and without L_d + L_p" --limit 130 \
             --method "start (pretrained, no joint)=runs/cpu-norefine/last.pt" \
             --method "joint without L_d, L_p=runs/cpu-refine-off/last.pt" --method "joint with L_d, L_p=runs/cpu-refine-on/last.pt" ;;
-    robustness) $PY bench/ablations/robustness.py --weights weights/pcfi-cpu-synth13.pt --data $D --limit 104 --out docs/results ;;
+    robustness) $PY bench/ablations/robustness.py --weights $I --data $D --limit 104 --out docs/results ;;
     shift) $PY bench/ablations/methods.py --name shift --title "Domain shift: shifted test objects before / after self-supervised fine-tuning" \
             --data data_out/shifted --out docs/results --limit 260 \
-            --method "before (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
+            --method "before (interim weights)=$I" \
             --method "fine-tuned, last=runs/ft-shifted/last.pt" ;;
     shift-high) H=data_out/shifted-high
             $PY bench/ablations/methods.py --name shift-high --title "Viewpoint + appearance shift: fine-tuning variants (260 shifted-high test views)" \
             --data $H --out docs/results --limit 260 \
-            --method "before=weights/pcfi-cpu-synth13.pt" --method "all, Ld+Lp=runs/ft-high/last.pt" \
+            --method "before=$I" --method "all, Ld+Lp=runs/ft-high/last.pt" \
             --method "depth, centre detached=runs/ft-high-depth/last.pt" --method "depth, centre from a frozen copy=runs/ft-high-fix/last.pt" \
             --method "depth, BN updated, lr 3e-6=runs/ft-high-bn/last.pt" --method "decoder, Ld+Lp=runs/ft-high-dec/last.pt" \
             --method "completion, Lp=runs/ft-high-lp/last.pt" --method "completion, Lp+coverage=runs/ft-high-cov/last.pt" \
             --method "completion, Lp+coverage, 600 steps=runs/ft-high-cov600/last.pt"
             # The paired test of the default recipe (completion, Lp + coverage, 200 steps) on every test view (564):
-            for w in before=weights/pcfi-cpu-synth13.pt after=runs/ft-high-cov/last.pt; do
+            for w in before=$I after=runs/ft-high-cov/last.pt; do
               .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split test --out "eval_out/shift-high-${w%%=*}" --no-progress > /dev/null
             done
             $PY bench/ablations/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
