@@ -108,28 +108,32 @@ def sidecar_seconds(out: Path) -> tuple[int, float]:
 
 def folder_rows(ctx) -> list[dict]:
     """`pcfi reconstruct FOLDER --out tmp` on 100 photos (quick: 8, one batch): images/s from the whole
-    command's wall time, and from the sidecars' per-photo seconds (no process start, imports or
-    model load). Median of 3 runs (quick: 1)."""
+    command's wall time, and the marginal rate against an 8-photo folder, (100 - 8) / (wall_100 -
+    wall_8), in which process start, imports and the model load cancel. (The sidecars' per-photo
+    seconds no longer add up to a wall time: a batch is written while the next one runs.)
+    Median of 3 runs each (quick: 1, no marginal row)."""
     count = 8 if ctx.quick else 100
-    folder = make_folder(ctx.scratch / f"folder{count}", count)
-    walls, inner, runs = [], [], []
-    for r in range(1 if ctx.quick else 3):
-        out = ctx.scratch / f"folder-out-{r}"
-        m = _checked(run_measured(reconstruct_cmd(folder, out), cwd=REPO, env=child_env(ctx.threads), timeout_s=900), "pcfi reconstruct FOLDER")
-        n, seconds = sidecar_seconds(out)
-        if n != count:
-            raise RuntimeError(f"pcfi reconstruct {folder} wrote {n} sidecars for {count} photos")
-        walls.append(m.wall_s)
-        inner.append(seconds)
-        runs.append(m)
-        shutil.rmtree(out, ignore_errors=True)
-    wall, per_photo = statistics.median(walls), statistics.median(inner)
-    common = dict(repeats=len(runs), peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE)
-    batch = "default --batch-size 8"
-    return [
-        make_row("folder.img_per_s", f"pcfi reconstruct FOLDER ({count} photos), whole command", count / wall, "img/s", ctx.threads,
-                 notes=f"wall {wall:.2f} s incl. start-up, model load, I/O; {batch}", **common),
-        make_row("folder.img_per_s_no_load", f"same, excluding start-up and model load", count / per_photo, "img/s", ctx.threads,
-                 notes=f"from the sidecars: sum of prepare + inference + write = {per_photo:.2f} s; "
-                       f"start-up + load + job scan = {wall - per_photo:.2f} s", **common),
-    ]
+    sizes = (count,) if ctx.quick else (count, 8)
+    walls: dict[int, list[float]] = {n: [] for n in sizes}
+    runs = []
+    for n_photos in sizes:
+        folder = make_folder(ctx.scratch / f"folder{n_photos}", n_photos)
+        for r in range(1 if ctx.quick else 3):
+            out = ctx.scratch / f"folder-out-{n_photos}-{r}"
+            m = _checked(run_measured(reconstruct_cmd(folder, out), cwd=REPO, env=child_env(ctx.threads), timeout_s=900), "pcfi reconstruct FOLDER")
+            n, _ = sidecar_seconds(out)
+            if n != n_photos:
+                raise RuntimeError(f"pcfi reconstruct {folder} wrote {n} sidecars for {n_photos} photos")
+            walls[n_photos].append(m.wall_s)
+            runs.append(m)
+            shutil.rmtree(out, ignore_errors=True)
+    wall = statistics.median(walls[count])
+    common = dict(repeats=len(walls[count]), peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE)
+    batch = "default --batch-size 16"
+    rows = [make_row("folder.img_per_s", f"pcfi reconstruct FOLDER ({count} photos), whole command", count / wall, "img/s", ctx.threads,
+                     notes=f"wall {wall:.2f} s incl. start-up, model load, I/O; {batch}", **common)]
+    if len(sizes) > 1:
+        small = statistics.median(walls[8])
+        rows.append(make_row("folder.img_per_s_no_load", "same, marginal rate (start-up and model load cancel)", (count - 8) / (wall - small),
+                             "img/s", ctx.threads, notes=f"({count} - 8) / ({wall:.2f} s - {small:.2f} s of an 8-photo folder)", **common))
+    return rows

@@ -57,7 +57,7 @@ def reconstruct(
     points: int = typer.Option(None, "--points", help="Resample the completed cloud to N points (N <= the model's).", show_default=False),
     sampling: str = typer.Option("fps", "--sampling", help="How --points picks points: 'fps' (farthest point) or 'random'."),
     seed: int = typer.Option(None, "--seed", help="Seed for --sampling random (default 0) or a random fps start.", show_default=False),
-    batch_size: int = typer.Option(8, "--batch-size", help="Photos per forward pass."),
+    batch_size: int = typer.Option(16, "--batch-size", help="Photos per forward pass."),
     skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip photos whose outputs (sidecar included) already exist."),
     fsync: bool = typer.Option(False, "--fsync", help="Flush each output to disk before its rename (survives a power loss; slower)."),
     weights: Path = typer.Option(None, "--weights", help=f"Checkpoint (default ${WEIGHTS_ENV}, else {SHIPPED_WEIGHTS}).", show_default=False),

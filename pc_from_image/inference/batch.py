@@ -101,6 +101,7 @@ def run_jobs(
         pending.clear()
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pcfi-write") as writer:
+        writer.submit(_import_writers)  # ~0.35 s of imports (trimesh above all) beside the first batch
         for index, job in enumerate(jobs):
             if job.error is not None:
                 _done(index, Outcome(job, "failed", one_line(job.error)))
@@ -119,6 +120,14 @@ def run_jobs(
         _flush(writer)
         _drain()
     return [outcomes[i] for i in sorted(outcomes)]
+
+
+def _import_writers() -> None:
+    import trimesh  # noqa: F401
+
+    import pc_from_image.io.clouds  # noqa: F401
+    import pc_from_image.io.depth  # noqa: F401
+    import pc_from_image.io.preview  # noqa: F401
 
 
 @dataclass

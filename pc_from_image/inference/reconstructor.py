@@ -83,7 +83,7 @@ class Reconstructor:
     ValueError for an unusable device.
     """
 
-    def __init__(self, weights: str | os.PathLike[str], device: str = "auto", batch_size: int = 8) -> None:
+    def __init__(self, weights: str | os.PathLike[str], device: str = "auto", batch_size: int = 16) -> None:
         from pc_from_image.training.checkpoint import CheckpointError, load_model
 
         if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
