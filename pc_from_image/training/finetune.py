@@ -9,10 +9,10 @@ those, plus the silhouette's distance transform that L_p samples: no depth, no p
 A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
 and its preprocessing come from the starting checkpoint (``weights``). What adapts is ``train``
 (TRAIN_CHOICES), and with which terms is ``loss_weights`` over stages.FINETUNE_WEIGHTS. The
-default is the one recipe that lowered the Chamfer distance under a measured domain shift
-(docs/results.md section 6): the completion network alone, with L_p and its reverse, silhouette
-coverage (losses/refinement.py); the depth network, and with it the centre estimate, stays as
-trained. The paper's L_d made things worse in every variant tried: it is one-sided (partial ->
+default is the least harmful recipe under a measured domain shift (docs/results.md section 6;
+none of the eight tried lowered the Chamfer distance on held-out objects): the completion network
+alone, with L_p and its reverse, silhouette coverage (losses/refinement.py); the depth network,
+and with it the centre estimate, stays as trained. The paper's L_d made things worse in every variant tried: it is one-sided (partial ->
 full), so moving completed points onto the visible surface lowers it and nothing keeps the
 unseen back of the object; and the self-supervised terms have no scale anchor (scaling the
 scene about the camera leaves L_p and shrinks L_d), so a centre that adapts drifts the scale.

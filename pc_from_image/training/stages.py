@@ -30,9 +30,10 @@ from pc_from_image.training.config import TrainConfig, apply_overrides
 
 _GRID_TERMS = ("delta", "confidence")
 # Fine-tuning's default terms (no ground truth). Measured on a viewpoint + appearance shift
-# (docs/results.md section 6): the paper's L_d + L_p made the Chamfer distance worse whatever
-# adapted; L_p with its reverse, silhouette coverage, on the completion alone was the one recipe
-# that lowered it. L_d stays available (--weight partial_to_full=1).
+# (docs/results.md section 6): the paper's L_d + L_p made the Chamfer distance much worse whatever
+# adapted; L_p with its reverse, silhouette coverage, on the completion alone was the least
+# harmful (CD slightly worse on held-out objects, IoU slightly better). L_d stays available
+# (--weight partial_to_full=1).
 FINETUNE_WEIGHTS = {"partial_to_full": 0.0, "projection": 1.0, "coverage": 1.0}
 _GT_TERMS = ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")  # need ground truth
 
