@@ -12,9 +12,9 @@ and its preprocessing come from the starting checkpoint (``weights``). What adap
 default is the least harmful recipe under a measured domain shift (docs/results.md section 6;
 none of the eight tried lowered the Chamfer distance on held-out objects): the completion network
 alone, with L_p and its reverse, silhouette coverage (losses/refinement.py); the depth network,
-and with it the centre estimate, stays as trained. The paper's L_d made things worse in every variant tried: it is one-sided (partial ->
-full), so moving completed points onto the visible surface lowers it and nothing keeps the
-unseen back of the object; and the self-supervised terms have no scale anchor (scaling the
+and with it the centre estimate, stays as trained. The paper's L_d made things worse in every
+variant tried: it is one-sided (partial -> full), so moving completed points onto the visible
+surface lowers it and nothing keeps the unseen back of the object; and the self-supervised terms have no scale anchor (scaling the
 scene about the camera leaves L_p and shrinks L_d), so a centre that adapts drifts the scale.
 ``decoder`` adapts the depth decoder and head only (the encoder, and so the centre, stay),
 ``depth`` the whole depth network, ``all`` everything. The losses reach the adapting part end
@@ -58,7 +58,7 @@ from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, 
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
-from pc_from_image.training.stages import FINETUNE_WEIGHTS
+from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode
 
 STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
@@ -305,15 +305,10 @@ class UnlabeledViews(Dataset):
 
 
 def set_finetune_mode(model: nn.Module, training: bool, freeze_bn: bool, components: tuple[str, ...] = ("",)) -> None:
-    """Train mode for the adapting sub-networks (``components``, "" = all), except BatchNorm layers
-    when freeze_bn (they keep their statistics); eval mode for everything else."""
-    model.eval()
-    if not training:
-        return
-    for name, module in model.named_modules():
-        if "" in components or name in components:
-            module.train()
-    if freeze_bn:
+    """stages.set_mode for the adapting sub-networks (``components``, "" = all), and BatchNorm
+    layers back in eval mode when freeze_bn (they keep their statistics)."""
+    set_mode(model, STAGE, training, components)
+    if training and freeze_bn:
         for m in model.modules():
             if isinstance(m, nn.modules.batchnorm._BatchNorm):
                 m.eval()

@@ -14,7 +14,6 @@ resumed equal N + M steps in one go.
 from __future__ import annotations
 
 import dataclasses
-
 import json
 import math
 import time
@@ -239,7 +238,7 @@ class _Run:
         return model_config_for(self.cfg)
 
     def _set_mode(self, training: bool) -> None:
-        set_mode(self.model, self.cfg.stage, training=training)
+        set_mode(self.model, self.cfg.stage, training, self._trained_components())
 
     def _validate_at_start(self) -> bool:
         """Whether a new run scores its starting weights on the val items before the first step."""

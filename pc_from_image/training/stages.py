@@ -143,18 +143,19 @@ def set_trainable(model: nn.Module, stage: str, components: tuple[str, ...] | No
     return params
 
 
-def set_mode(model: nn.Module, stage: str, training: bool) -> None:
-    """Train mode on the trained components only (frozen BatchNorm keeps its statistics)."""
+def set_mode(model: nn.Module, stage: str, training: bool, components: tuple[str, ...] | None = None) -> None:
+    """Train mode on the trained components only (the stage's, or ``components``: module names,
+    nested ones dotted, "" = all); the frozen rest, BatchNorm included, stays in eval mode."""
     model.eval()
     if not training:
         return
-    comps = trained_components(stage)
+    comps = trained_components(stage) if components is None else components
     if "" in comps:
         model.train()
         return
-    for name, child in model.named_children():
+    for name, module in model.named_modules():
         if name in comps:
-            child.train()
+            module.train()
 
 
 class StageForward(nn.Module):
