@@ -100,8 +100,11 @@ def joint_loss(
             _need(outputs, "partial_valid", "partial_to_full", "outputs"),
             _need(outputs, "points", "partial_to_full", "outputs"),
         )
+    if w.projection or w.coverage:
+        # The predicted centre places the cloud; stages without one (completion) use the GT centre.
+        term = "projection" if w.projection else "coverage"
+        center = outputs["center"] if "center" in outputs else _need(batch, "gt_center", term, "batch")
     if w.projection:
-        center = outputs["center"] if "center" in outputs else _need(batch, "gt_center", "projection", "batch")
         parts["projection"] = projection_loss(
             _need(outputs, "points", "projection", "outputs"),
             center,
@@ -110,7 +113,6 @@ def joint_loss(
             batch.get("silhouette_dt"),
         )
     if w.coverage:
-        center = outputs["center"] if "center" in outputs else _need(batch, "gt_center", "coverage", "batch")
         parts["coverage"] = coverage_loss(
             _need(outputs, "points", "coverage", "outputs"), center, _need(batch, "K", "coverage", "batch"), _need(batch, "mask", "coverage", "batch")
         )

@@ -98,6 +98,15 @@ def silhouette_penalty(uv: torch.Tensor, dist: torch.Tensor) -> torch.Tensor:
     return sample_bilinear(dist, uv) + outside_image_distance(uv, h, w)
 
 
+def _silhouette_bhw(mask: torch.Tensor) -> torch.Tensor:
+    """(B, 1, H, W) or (B, H, W) silhouette -> (B, H, W)."""
+    if mask.dim() == 4:
+        if mask.shape[1] != 1:
+            raise ValueError(f"mask must be (B, 1, H, W) or (B, H, W), got {tuple(mask.shape)}")
+        return mask[:, 0]
+    return mask
+
+
 def projection_loss(
     points: torch.Tensor,
     center: torch.Tensor,
@@ -112,10 +121,7 @@ def projection_loss(
     ``silhouette_distance(mask)`` (B, H, W). Returns the scalar mean over points and batch of
     (2 / max(H, W) * distance)^2. Points at or behind the camera (z <= 1e-3) are left out.
     """
-    if mask.dim() == 4:
-        if mask.shape[1] != 1:
-            raise ValueError(f"mask must be (B, 1, H, W) or (B, H, W), got {tuple(mask.shape)}")
-        mask = mask[:, 0]
+    mask = _silhouette_bhw(mask)
     if dist is None:
         dist = silhouette_distance(mask)
     if dist.shape != mask.shape:
@@ -137,10 +143,7 @@ def coverage_loss(points: torch.Tensor, center: torch.Tensor, K: torch.Tensor, m
     are left out; an image with an empty mask or no point in front is skipped (0 if all are).
     Differentiable w.r.t. points and center (nearest index without gradient).
     """
-    if mask.dim() == 4:
-        if mask.shape[1] != 1:
-            raise ValueError(f"mask must be (B, 1, H, W) or (B, H, W), got {tuple(mask.shape)}")
-        mask = mask[:, 0]
+    mask = _silhouette_bhw(mask)
     if mask.dim() != 3 or mask.shape[0] != points.shape[0]:
         raise ValueError(f"mask must be (B={points.shape[0]}, H, W), got {tuple(mask.shape)}")
     on = mask > 0.5 if mask.dtype != torch.bool else mask

@@ -35,9 +35,6 @@ def deconv2d_x2(cin: int, cout: int, norm: str) -> nn.Sequential:
     return conv_block(conv, cout, norm, 2)
 
 
-_CONVS = (nn.Conv1d, nn.Conv2d, nn.Conv3d, nn.ConvTranspose1d, nn.ConvTranspose2d, nn.ConvTranspose3d)
-
-
 def fuse_conv_batchnorm(module: nn.Module) -> int:
     """Fold every BatchNorm that directly follows a conv in an nn.Sequential into that conv (eval only).
 
@@ -55,9 +52,8 @@ def fuse_conv_batchnorm(module: nn.Module) -> int:
     for seq in [m for m in module.modules() if isinstance(m, nn.Sequential)]:
         for i in range(len(seq) - 1):
             conv, bn = seq[i], seq[i + 1]
-            if isinstance(conv, _CONVS) and isinstance(bn, nn.modules.batchnorm._BatchNorm) and bn.track_running_stats:
-                transpose = isinstance(conv, (nn.ConvTranspose1d, nn.ConvTranspose2d, nn.ConvTranspose3d))
-                seq[i] = fuse_conv_bn_eval(conv, bn, transpose=transpose)
+            if isinstance(conv, nn.modules.conv._ConvNd) and isinstance(bn, nn.modules.batchnorm._BatchNorm) and bn.track_running_stats:
+                seq[i] = fuse_conv_bn_eval(conv, bn, transpose=isinstance(conv, nn.modules.conv._ConvTransposeNd))
                 seq[i + 1] = nn.Identity()
                 fused += 1
     return fused

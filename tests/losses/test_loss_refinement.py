@@ -98,6 +98,18 @@ def test_gradcheck_silhouette_penalty():
     assert torch.autograd.gradcheck(lambda q: sample_bilinear(dist, q), (uv,), eps=1e-6, atol=1e-7)
 
 
+def _project_loop(point, K, center):
+    """Pixel (u, v) of one object-frame point, or None at or behind the camera: the reference of
+    object_to_camera + project, written out."""
+    fx, fy, cx, cy = K
+    u_c, v_c, z_c = center
+    c = [(u_c - cx) / fx * z_c, (v_c - cy) / fy * z_c, z_c]
+    x, y, z = (point[i] + c[i] for i in range(3))
+    if z <= 1e-3:
+        return None
+    return fx * x / z + cx, fy * y / z + cy
+
+
 def test_projection_loss_matches_loop():
     torch.manual_seed(5)
     s = 16
@@ -112,14 +124,11 @@ def test_projection_loss_matches_loop():
     dist = silhouette_distance(mask[:, 0]).double()
     total, n_out, n_off_image = 0.0, 0, 0
     for b in range(2):
-        fx, fy, cx, cy = K[b].tolist()
-        u_c, v_c, z_c = center[b].tolist()
-        c = [(u_c - cx) / fx * z_c, (v_c - cy) / fy * z_c, z_c]
         for n in range(30):
-            x, y, z = (points[b, n, i].item() + c[i] for i in range(3))
-            if z <= 1e-3:
+            uv = _project_loop(points[b, n].tolist(), K[b].tolist(), center[b].tolist())
+            if uv is None:
                 continue
-            u, v = fx * x / z + cx, fy * y / z + cy
+            u, v = uv
             out = math.hypot(max(-u, 0, u - s), max(-v, 0, v - s))
             d = float(_bilinear_loop(dist[b], u, v)) + out
             total += (2.0 / s * d) ** 2
@@ -195,14 +204,7 @@ def test_coverage_loss_matches_loop_and_has_gradients():
     got = coverage_loss(points, center, K, mask)
     want = []
     for b in range(2):
-        fx, fy, cx, cy = K[b].tolist()
-        u_c, v_c, z_c = center[b].tolist()
-        c = [(u_c - cx) / fx * z_c, (v_c - cy) / fy * z_c, z_c]
-        proj = []
-        for n in range(9):
-            x, y, z = (points[b, n, i].item() + c[i] for i in range(3))
-            if z > 1e-3:
-                proj.append((fx * x / z + cx, fy * y / z + cy))
+        proj = [uv for n in range(9) if (uv := _project_loop(points[b, n].tolist(), K[b].tolist(), center[b].tolist())) is not None]
         total, count = 0.0, 0
         for v in range(s):
             for u in range(s):
