@@ -49,6 +49,10 @@ def finetune(
     fov: float = typer.Option(None, "--fov", help="folder: horizontal field of view in degrees (when EXIF has no focal length).", show_default=False),
     pix3d_category: str = typer.Option("chair", "--pix3d-category", help="pix3d: category whose train records are used."),
     pix3d_train_count: int = typer.Option(3000, "--pix3d-train-count", help="pix3d: the first N records of the category are train."),
+    source: str = typer.Option("", "--source", metavar="synth:DIR", help="Labelled source-domain set (what W was trained on): its supervised loss is added every step; default off."),
+    source_weight: float = typer.Option(1.0, "--source-weight", help="Multiplier of the source batch's supervised loss."),
+    source_batch_size: int = typer.Option(0, "--source-batch-size", help="Source views per step; 0 = --batch-size."),
+    target_weight: float = typer.Option(1.0, "--target-weight", help="Multiplier of the self-supervised loss; 0 with --source = rehearsal alone (the control)."),
 ) -> None:
     """Fine-tune a trained model on unlabeled photos + masks with L_d and L_p (no 3D ground truth)."""
     from pc_from_image.training.finetune import FinetuneConfig
@@ -84,6 +88,10 @@ def finetune(
             fov_deg=fov,
             pix3d_category=pix3d_category,
             pix3d_train_count=pix3d_train_count,
+            source=source,
+            source_weight=source_weight,
+            source_batch_size=source_batch_size,
+            target_weight=target_weight,
         ).validate()
     except ValueError as exc:
         raise fail(" ".join(str(exc).split())) from None

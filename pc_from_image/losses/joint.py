@@ -12,7 +12,7 @@ Only the keys of losses with non-zero weight are needed.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import torch
 
@@ -54,6 +54,15 @@ class LossWeights:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LossWeights":
+        """Inverse of to_dict; unknown names are a ValueError naming them."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown loss weights {unknown}; known: {sorted(names)}")
+        return cls(**d)
 
 
 def _need(d: dict, key: str, term: str, where: str) -> torch.Tensor:

@@ -50,15 +50,16 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
-from torch.utils.data import Dataset, DistributedSampler, Subset
+from torch.utils.data import Dataset, DistributedSampler, Subset, default_collate
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
 from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
-from pc_from_image.training.loop import LAST, TrainResult, _Run, evenly_spaced
-from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode
+from pc_from_image.losses.joint import LossWeights
+from pc_from_image.training.loop import LAST, TrainResult, _Run, as_float32, autocast, epoch_batches, evenly_spaced, labelled_samples, to_device
+from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_loss, stage_weights
 
 STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
@@ -121,6 +122,10 @@ class FinetuneConfig:
     fov_deg: float | None = None  # folder: horizontal field of view when EXIF gives no focal length
     pix3d_category: str = "chair"  # pix3d: the category whose train records are used
     pix3d_train_count: int = 3000  # pix3d: the first this many records of the category (JSON order) are train (paper: 3000)
+    source: str = ""  # synth:DIR: labelled source-domain data (the set the model was trained on) whose supervised loss is added every step; "" = off
+    source_weight: float = 1.0  # multiplier of the source batch's supervised loss (the joint stage's terms, as the start was trained)
+    source_batch_size: int = 0  # source views per step; 0 = batch_size
+    target_weight: float = 1.0  # multiplier of the self-supervised loss on the unlabeled data; 0 with a source = rehearsal alone (the control)
 
     @property
     def stage(self) -> str:
@@ -170,6 +175,18 @@ class FinetuneConfig:
                 raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
         if not any(self.loss_weights.get(n, d) for n, d in FINETUNE_WEIGHTS.items()):
             raise ValueError(f"loss_weights: {', '.join(WEIGHT_NAMES)} are all 0; nothing to minimise")
+        for name in ("source_weight", "target_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a number >= 0, got {value}")
+        if self.source_batch_size < 0:
+            raise ValueError(f"source_batch_size must be >= 0 (0 = batch_size), got {self.source_batch_size}")
+        if self.source:
+            kind, _ = parse_data_spec(self.source)
+            if kind != "synth":
+                raise ValueError(f"source must be synth:DIR (a labelled `pcfi synth` data set), got {self.source!r}")
+        if not (self.target_weight or (self.source and self.source_weight)):
+            raise ValueError("target_weight is 0 and there is no source loss; nothing to minimise")
         self.focal().validate()
         return self
 
@@ -335,7 +352,10 @@ class _FinetuneRun(_Run):
         train = ckpt["config"].get("train") if isinstance(ckpt["config"].get("train"), dict) else {}
         self._start = (path, ckpt)
         self.origin = {"weights": str(path.resolve()), "stage": ckpt["stage"], "step": int(ckpt["step"]), "preset": train.get("preset")}
-        return model_config_of(ckpt, path)
+        model_cfg = model_config_of(ckpt, path)
+        if self.cfg.source:
+            self.origin.update(source_supervision(ckpt, model_cfg))
+        return model_cfg
 
     def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
         # The network was built from this very checkpoint's config: every sub-network fits.
@@ -354,6 +374,7 @@ class _FinetuneRun(_Run):
 
     def _data(self) -> None:
         cfg = self.cfg
+        self._source_data()
         kind, path = parse_data_spec(cfg.data)
         pre = Preprocessing.from_checkpoint(self.model_cfg.preprocessing())
         views = UnlabeledViews(kind, path, pre, cfg)
@@ -372,10 +393,65 @@ class _FinetuneRun(_Run):
                 f"fewer than --batch-size {cfg.batch_size}; lower the batch size or --val-fraction"
             )
 
+    def _source_data(self) -> None:
+        cfg = self.cfg
+        self.source_set = None
+        if not cfg.source:
+            return
+        if self.ctx.distributed:
+            # Two forward passes before one backward is not something DDP supports.
+            raise ValueError("source: rehearsal with a labelled source set runs in one process; launch without torchrun")
+        if "source_loss_weights" not in self.origin:
+            raise ValueError(f"source: the run in {self.out} was started without a source set; resume it without --source")
+        self.source_weights = LossWeights.from_dict(self.origin["source_loss_weights"])
+        _, path = parse_data_spec(cfg.source)
+        self.source_set = labelled_samples(path, "train", self.model_cfg, self.source_weights, None, True, int(self.origin["source_gt_points"]))
+        self.source_sampler = DistributedSampler(self.source_set, num_replicas=1, rank=0, shuffle=True, seed=cfg.seed + 1, drop_last=True)
+        self.source_batch = cfg.source_batch_size or cfg.batch_size
+        self.source_batches_per_epoch = len(self.source_sampler) // self.source_batch
+        if self.source_batches_per_epoch == 0:
+            raise ValueError(f"source {cfg.source} has {len(self.source_set)} training views, fewer than the source batch of {self.source_batch}")
+
+    def _source_indices(self, step: int) -> list[int]:
+        """The source views of ``step``: a function of the step alone, so a resumed run sees the same ones;
+        an epoch of steps visits every view (but the remainder of a batch) once."""
+        epoch, k = divmod(step, self.source_batches_per_epoch)
+        return epoch_batches(self.source_sampler, epoch, self.source_batch, k)[0]
+
+    def _source_items(self, step: int) -> dict[str, Any]:
+        return default_collate([self.source_set[i] for i in self._source_indices(step)])
+
+    def _training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        total, parts = super()._training_loss(batch)
+        total = self.cfg.target_weight * total
+        if self.source_set is not None:
+            source = to_device(self._source_items(self.step), self.device)
+            with autocast(self.device, self.use_amp):
+                outputs = self.ddp(source)
+            supervised, source_parts = stage_loss(as_float32(outputs), source, self.source_weights)
+            total = total + self.cfg.source_weight * supervised
+            parts["source"] = supervised.detach()
+            if "chamfer" in source_parts:
+                parts["source_chamfer"] = source_parts["chamfer"]
+        return total, parts
+
     def _payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
         payload = super()._payload(metrics)
         payload["config"]["source"] = dict(self.origin)
         return payload
+
+
+def source_supervision(ckpt: dict[str, Any], model_cfg: ModelConfig) -> dict[str, Any]:
+    """What the source batches are scored with: the joint stage's loss weights with the overrides the
+    starting checkpoint was trained with (a finetune checkpoint passes on its own), and its GT points
+    per view. -> {"source_loss_weights": LossWeights dict, "source_gt_points": int}"""
+    origin = ckpt["config"].get("source") or {}
+    if "source_loss_weights" in origin:
+        return {"source_loss_weights": dict(origin["source_loss_weights"]), "source_gt_points": int(origin["source_gt_points"])}
+    train = ckpt["config"].get("train") if isinstance(ckpt["config"].get("train"), dict) else {}
+    overrides = dict(train.get("loss_weights") or {}) if ckpt["stage"] == "joint" else {}
+    weights = stage_weights("joint", model_cfg, overrides)
+    return {"source_loss_weights": weights.to_dict(), "source_gt_points": int(train.get("gt_points") or 2048)}
 
 
 def finetune(cfg: FinetuneConfig, console=None) -> TrainResult:

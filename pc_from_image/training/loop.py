@@ -63,7 +63,7 @@ CONFIG = "config.json"
 _PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 # Short names keep the progress line within a terminal; log.jsonl has the full names.
 _SHORT = {"total": "loss", "depth": "dep", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
-          "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp", "coverage": "cov"}
+          "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp", "coverage": "cov", "source": "src"}
 
 
 def choose_init_sources(inits: list[tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]]) -> list[list[str]]:
@@ -146,6 +146,23 @@ def evenly_spaced(n_items: int, count: int) -> list[int]:
     if count <= 0 or count >= n_items:
         return list(range(n_items))
     return sorted(set(np.linspace(0, n_items - 1, count).round().astype(int).tolist()))
+
+
+def labelled_samples(
+    data: str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int
+) -> TrainingSamples:
+    """One split of a `pcfi synth` data set as network inputs + the targets ``weights`` need
+    (the silhouette distance for L_p, the grid-head targets for delta / confidence)."""
+    from pc_from_image.data.dataset import SynthDataset
+
+    views = SynthDataset(data, split, categories=categories, preload=preload, n_points=gt_points)
+    return TrainingSamples(
+        views,
+        model_cfg,
+        with_silhouette_dt=bool(weights.projection),
+        grid_targets_k=model_cfg.completion.grid_k if (weights.delta or weights.confidence) else 0,
+        confidence_sigma=weights.confidence_sigma,
+    )
 
 
 class _JsonlLog:
@@ -316,21 +333,11 @@ class _Run:
         return path, ckpt, ok, bad
 
     def _data(self) -> None:
-        from pc_from_image.data.dataset import SynthDataset
-
         cfg = self.cfg
         cats = list(cfg.categories) or None
         preload = _PRELOAD[cfg.preload]
-        w = self.weights
-        extra = {
-            "with_silhouette_dt": bool(w.projection),
-            "grid_targets_k": self.model_cfg.completion.grid_k if (w.delta or w.confidence) else 0,
-            "confidence_sigma": w.confidence_sigma,
-        }
-        train_views = SynthDataset(cfg.data, "train", categories=cats, preload=preload, n_points=cfg.gt_points)
-        self.train_set = TrainingSamples(train_views, self.model_cfg, **extra)
-        val_views = SynthDataset(cfg.data, "val", categories=cats, preload=preload, n_points=cfg.gt_points)
-        val_set = TrainingSamples(val_views, self.model_cfg, **extra)
+        self.train_set = labelled_samples(cfg.data, "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
+        val_set = labelled_samples(cfg.data, "val", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
         picked = evenly_spaced(len(val_set), cfg.val_items)
         self.val_count = len(picked)
         self.val_set = Subset(val_set, picked[self.ctx.rank :: self.ctx.world_size])
@@ -417,6 +424,12 @@ class _Run:
 
     # --- the loop -------------------------------------------------------------------------------
 
+    def _training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """(total, {term: detached value}) of one training batch, the network in training mode."""
+        with autocast(self.device, self.use_amp):
+            outputs = self.ddp(batch)
+        return stage_loss(as_float32(outputs), batch, self.weights)
+
     def train_step(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """One optimizer update on one batch (already on the device); returns (total, parts)."""
         cfg = self.cfg
@@ -424,9 +437,7 @@ class _Run:
         for group in self.optimizer.param_groups:
             group["lr"] = lr
         self._set_mode(True)
-        with autocast(self.device, self.use_amp):
-            outputs = self.ddp(batch)
-        total, parts = stage_loss(as_float32(outputs), batch, self.weights)
+        total, parts = self._training_loss(batch)
         if not bool(torch.isfinite(total)):
             raise FloatingPointError(
                 f"non-finite loss at step {self.step}: " + ", ".join(f"{k}={float(v):.4g}" for k, v in parts.items())

@@ -309,3 +309,61 @@ def test_unusable_starting_checkpoints_are_refused_in_one_line(photos, tiny_over
     res = runner.invoke(app, ["finetune", "--data", f"folder:{photos}", "--weights", "w.pt", "--out", str(tmp_path / "o"),
                               "--weight", "partial_to_full=1,chamfer=1"])
     assert res.exit_code == 2 and "need ground truth" in res.output
+
+
+def test_source_rehearsal_adds_the_supervised_loss_of_a_labelled_batch_and_resumes_exactly(photos, joint_ckpt, tiny_data, tmp_path):
+    from torch.utils.data import default_collate
+
+    from pc_from_image.losses.joint import LossWeights
+    from pc_from_image.training.stages import stage_loss
+
+    cfg = _cfg(photos, joint_ckpt, tmp_path / "r", source=f"synth:{tiny_data}", source_weight=0.5, target_weight=2.0,
+               source_batch_size=2, train="all")
+    run = _built_run(cfg)
+    # The joint checkpoint was trained with the joint stage's default weights: the source batch is scored with them.
+    assert run.source_weights == LossWeights.joint() and len(run.source_set) == 6
+    # One epoch of source batches (3 of 2) visits every source view once; the batch is a function of the step.
+    epochs = [[i for s in range(e * 3, e * 3 + 3) for i in run._source_indices(s)] for e in (0, 1)]
+    assert all(sorted(e) == list(range(6)) for e in epochs) and epochs[0] != epochs[1]
+    assert [run._source_indices(s) for s in range(6)] == [run._source_indices(s) for s in range(6)]
+    batch = default_collate([run.train_set[i] for i in range(2)])
+    run._set_mode(True)
+    with torch.no_grad():
+        total, parts = run._training_loss(batch)
+        target = stage_loss(run.forward(batch), batch, run.weights)[0]
+        source = run._source_items(run.step)
+        supervised = stage_loss(run.forward(source), source, run.source_weights)[0]
+    torch.testing.assert_close(total, 2.0 * target + 0.5 * supervised)
+    assert torch.equal(parts["source"], supervised) and "source_chamfer" in parts
+
+    full = finetune(_cfg(photos, joint_ckpt, tmp_path / "full", steps=4, source=f"synth:{tiny_data}", target_weight=0.0))
+    finetune(_cfg(photos, joint_ckpt, tmp_path / "split", steps=2, source=f"synth:{tiny_data}", target_weight=0.0))
+    finetune(_cfg(photos, joint_ckpt, tmp_path / "split", steps=4, source=f"synth:{tiny_data}", target_weight=0.0, resume=True))
+    a, b = load_checkpoint(tmp_path / "full" / "last.pt"), load_checkpoint(tmp_path / "split" / "last.pt")
+    for key in ("model", "optimizer", "rng"):
+        _same_tree(a[key], b[key], key)
+    assert a["config"]["source"]["source_loss_weights"] == LossWeights.joint().to_dict()
+    log = [json.loads(line) for line in (tmp_path / "full" / "log.jsonl").read_text().splitlines()]
+    assert all("source" in r["loss"] and "source_chamfer" in r["loss"] for r in log if r["event"] == "train")
+    start = load_checkpoint(joint_ckpt)
+    # target_weight 0: rehearsal alone (the control) still trains the network.
+    assert any(not torch.equal(start["model"][k], a["model"][k]) for k in a["model"]) and full.step == 4
+    # A run started without a source cannot pick one up on resume.
+    finetune(_cfg(photos, joint_ckpt, tmp_path / "plain", steps=1))
+    with pytest.raises(ValueError, match="without a source"):
+        finetune(_cfg(photos, joint_ckpt, tmp_path / "plain", steps=2, source=f"synth:{tiny_data}", resume=True))
+
+
+def test_source_options_are_validated():
+    base = dict(data="folder:x", weights="w", out="o")
+    with pytest.raises(ValueError, match="source must be synth:DIR"):
+        FinetuneConfig(**base, source="folder:y").validate()
+    with pytest.raises(ValueError, match="nothing to minimise"):
+        FinetuneConfig(**base, target_weight=0.0).validate()
+    with pytest.raises(ValueError, match="source_weight must be"):
+        FinetuneConfig(**base, source="synth:y", source_weight=-1.0).validate()
+    with pytest.raises(ValueError, match="source_batch_size"):
+        FinetuneConfig(**base, source="synth:y", source_batch_size=-2).validate()
+    FinetuneConfig(**base, source="synth:y", target_weight=0.0).validate()
+    res = runner.invoke(app, ["finetune", "--data", "folder:x", "--weights", "w.pt", "--out", "o", "--source", "pix3d:y"])
+    assert res.exit_code == 2 and "source must be synth:DIR" in res.output
