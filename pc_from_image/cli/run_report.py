@@ -24,3 +24,7 @@ def run_and_report(run: Callable[..., Any], cfg: Any, label: str, best_label: Ca
         line += f"; best {best_label(best)} {best['score']:.5g} at step {best['step']} ({out / 'best.pt'})"
     if result.is_main:
         console.print(line)
+    if result.stopped and result.stopped.startswith("SIGTERM"):
+        # 128 + SIGTERM, as a shell reports a process the signal ended: the run did not finish.
+        console.print(f"{label}: stopped by {result.stopped}")
+        raise SystemExit(143)

@@ -16,6 +16,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,6 +95,7 @@ class TrainResult:
     metrics: dict[str, Any] = field(default_factory=dict)  # last train losses, last val metrics, best
     rank: int = 0  # this process's rank (0 = the one that wrote the files)
     world_size: int = 1  # processes in the job
+    stopped: str | None = None  # why the run ended before cfg.steps (max_minutes, SIGTERM); None = it reached them
 
     @property
     def is_main(self) -> bool:
@@ -496,8 +499,9 @@ class _Run:
         self._clock_before = float((self.resumed or {}).get("train_seconds", 0.0))
         if self.resumed is None and self._validate_at_start():
             val_metrics = self._validate(train_metrics)
+        restore_sigterm = self._stop_on_sigterm()
         try:
-            while self.step < cfg.steps and not self._out_of_time():
+            while self.step < cfg.steps and not self._should_stop():
                 epoch, done = divmod(self.step, self.batches_per_epoch)
                 loader = self._loader(self.train_set, epoch_batches(self.sampler, epoch, cfg.batch_size, done), epoch)
                 t0 = time.perf_counter()
@@ -529,7 +533,7 @@ class _Run:
                         last_save = time.monotonic()
                     if self.step >= cfg.steps:
                         break
-                    if self._out_of_time():
+                    if self._should_stop():
                         break
                     t0 = time.perf_counter()
         except KeyboardInterrupt:
@@ -538,16 +542,45 @@ class _Run:
                 self.log.write({"event": "interrupted", "step": self.step})
             progress.stop()
             raise
-        if last_eval != self.step:
-            val_metrics = self._validate(train_metrics)
+        finally:
+            restore_sigterm()
+        if self._terminated:
+            # Stop now, whole step saved; validation would delay the exit a supervisor is waiting for.
+            stopped = f"SIGTERM at step {self.step}; continue with --resume"
+        else:
+            stopped = f"max_minutes {cfg.max_minutes} reached before step {cfg.steps}" if self.step < cfg.steps else None
+            if last_eval != self.step:
+                val_metrics = self._validate(train_metrics)
         metrics = self._metrics(train_metrics, val_metrics)
         self._save(LAST, metrics)
         end = {"event": "end", "step": self.step, "best": self.best, "train_seconds": round(self.train_seconds(), 1)}
-        if self.step < cfg.steps:
-            end["stopped"] = f"max_minutes {cfg.max_minutes} reached before step {cfg.steps}"
+        if stopped:
+            end["stopped"] = stopped
         self.log.write(end)
         progress.stop()
-        return TrainResult(self.step, self.out, self.model, metrics, ctx.rank, ctx.world_size)
+        return TrainResult(self.step, self.out, self.model, metrics, ctx.rank, ctx.world_size, stopped)
+
+    def _stop_on_sigterm(self):
+        """SIGTERM (a scheduler, `kill`, a container stop) ends the run after the current step, with
+        last.pt saved, instead of losing the steps since the last periodic checkpoint. A second SIGTERM
+        kills as usual. Only single-process runs in the main thread: ranks of a torchrun job would stop
+        at different steps and hang each other. Returns the function that puts the old handler back."""
+        self._terminated = False
+        if self.ctx.distributed or threading.current_thread() is not threading.main_thread():
+            return lambda: None
+        previous = signal.getsignal(signal.SIGTERM)
+        if previous is None:  # installed outside Python: the default is the closest we can put back
+            previous = signal.SIG_DFL
+
+        def on_sigterm(signum, frame):
+            self._terminated = True
+            signal.signal(signal.SIGTERM, previous)
+
+        signal.signal(signal.SIGTERM, on_sigterm)
+        return lambda: signal.signal(signal.SIGTERM, previous)
+
+    def _should_stop(self) -> bool:
+        return self._terminated or self._out_of_time()
 
     def train_seconds(self) -> float:
         """Wall-clock seconds this run has trained for, including the runs it resumed (set up in run())."""

@@ -131,3 +131,33 @@ def test_init_from_twice_takes_each_network_from_the_stage_that_trained_it(chain
     solo = torch.load(tmp_path / "solo" / "last.pt", weights_only=True)["model"]
     # the solo completion run's depth_net is random, not the trained one: the rule must have skipped it
     assert any(not torch.equal(solo[k], v) for k, v in depth.items() if k.startswith("depth_net.") and v.is_floating_point())
+
+
+def test_sigterm_stops_after_the_step_with_last_pt_saved_and_the_run_resumes(tiny_data, tiny_overrides, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    args = [sys.executable, "-m", "pc_from_image", "train", "--stage", "depth", "--data", str(tiny_data), "--out", str(out),
+            "--batch-size", "2", "--eval-every", "0", "--log-every", "1", "--checkpoint-every-s", "1e6", "--no-progress",
+            *_sets(tiny_overrides)]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen([*args, "--steps", "100000"], env=env, stderr=subprocess.PIPE, text=True)
+    log = out / "log.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (log.is_file() and '"event": "train"' in log.read_text()):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    end = records[-1]
+    assert end["event"] == "end" and end["stopped"].startswith("SIGTERM") and "stopped by SIGTERM" in err
+    ckpt = torch.load(out / "last.pt", weights_only=True)
+    assert 0 < ckpt["step"] == end["step"] < 100000  # the periodic timer never fired: this is the SIGTERM save
+    res = subprocess.run([*args, "--steps", str(ckpt["step"] + 2), "--resume"], env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert torch.load(out / "last.pt", weights_only=True)["step"] == ckpt["step"] + 2
