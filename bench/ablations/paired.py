@@ -3,8 +3,10 @@
 Per view, d = metric(B) - metric(A). Prints JSON and a markdown table: the mean difference, its
 standard error and the paired t statistic, the share of views where B is better, and the two-sided
 sign-test p-value (exact binomial, ties dropped). Lower is better for every metric but IoU and F.
+The views of one object are not independent (same shape, 12 cameras), so ``--by object`` first
+averages each object's views and pairs the objects: fewer, independent units, honest p-values.
 
-    .venv/bin/python bench/ablations/paired.py eval_out/A eval_out/B [--out docs/results/NAME-paired]
+    .venv/bin/python bench/ablations/paired.py eval_out/A eval_out/B [--by view|object] [--out docs/results/NAME-paired]
 """
 
 from __future__ import annotations
@@ -49,6 +51,15 @@ def paired_stats(a: list[float], b: list[float], higher_is_better: bool) -> dict
             "better": wins / n, "p_sign": sign_test_p(wins, losses)}
 
 
+def per_object(samples: list[dict], key: str) -> tuple[list[str], list[float]]:
+    """Samples named "OBJECT/viewNN" -> (objects in first-seen order, the mean of ``key`` over each one's views)."""
+    sums: dict[str, list[float]] = {}
+    for s in samples:
+        obj = s["name"].rsplit("/", 1)[0]
+        sums.setdefault(obj, []).append(float(s[key]))
+    return list(sums), [sum(v) / len(v) for v in sums.values()]
+
+
 def _samples(run: Path) -> tuple[str, list[dict]]:
     method = json.loads((run / "results.json").read_text())["methods"][0]
     return method["name"], method["samples"]
@@ -58,18 +69,26 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("a", type=Path)
     ap.add_argument("b", type=Path)
+    ap.add_argument("--by", choices=("view", "object"), default="view", help="pair views, or per-object means of the views")
     ap.add_argument("--out", type=Path, default=None, help="write OUT.json and OUT.md too")
     args = ap.parse_args()
     (name_a, sa), (name_b, sb) = _samples(args.a), _samples(args.b)
     if [s["name"] for s in sa] != [s["name"] for s in sb]:
         raise SystemExit(f"{args.a} and {args.b} scored different views; run both with the same --data/--split/--limit")
     rows = {}
+    units = len(sa)
     for key, (label, scale, higher) in METRICS.items():
-        st = paired_stats([s[key] * scale for s in sa], [s[key] * scale for s in sb], higher)
-        rows[label] = st
-    report = {"a": {"run": str(args.a), "method": name_a}, "b": {"run": str(args.b), "method": name_b}, "views": len(sa), "metrics": rows}
-    lines = [f"A = `{name_a}` ({args.a}), B = `{name_b}` ({args.b}); {len(sa)} paired views; mean over views.", "",
-             "| metric | A | B | B - A | s.e. | t | B better on | sign test p |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+        if args.by == "object":
+            (_, va), (_, vb) = per_object(sa, key), per_object(sb, key)
+            units = len(va)
+        else:
+            va, vb = [s[key] for s in sa], [s[key] for s in sb]
+        rows[label] = paired_stats([v * scale for v in va], [v * scale for v in vb], higher)
+    unit = "objects (each the mean of its views)" if args.by == "object" else "views"
+    report = {"a": {"run": str(args.a), "method": name_a}, "b": {"run": str(args.b), "method": name_b}, "views": len(sa),
+              "by": args.by, "units": units, "metrics": rows}
+    lines = [f"A = `{name_a}` ({args.a}), B = `{name_b}` ({args.b}); {len(sa)} views, {units} paired {unit}; mean over {args.by}s.", "",
+             f"| metric | A | B | B - A | s.e. | t | B better on ({args.by}s) | sign test p |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for label, st in rows.items():
         lines.append(f"| {label} | {st['mean_a']:.3f} | {st['mean_b']:.3f} | {st['mean_diff']:+.3f} | {st['se']:.3f} | {st['t']:+.2f} | "
                      f"{100 * st['better']:.0f} % | {st['p_sign']:.2g} |")

@@ -74,3 +74,13 @@ def test_paired_statistics_match_scipy():
     assert paired_stats(a, b, higher_is_better=True)["better"] == pytest.approx(losses / 60)
     with pytest.raises(ValueError, match="equally long"):
         paired_stats([1.0, 2.0], [1.0], False)
+
+
+def test_per_object_means_average_each_objects_views():
+    from paired import per_object
+
+    samples = [{"name": f"{obj}/view{v:02d}", "chamfer_l2": float(10 * i + v)} for i, obj in enumerate(["car-1", "chair-7"]) for v in range(3)]
+    samples.append({"name": "car-1/view03", "chamfer_l2": 7.0})  # a late view still joins its object
+    objects, means = per_object(samples, "chamfer_l2")
+    assert objects == ["car-1", "chair-7"]
+    assert means == pytest.approx([(0 + 1 + 2 + 7) / 4, (10 + 11 + 12) / 3])
