@@ -1,6 +1,6 @@
 #!/bin/bash
 # Every evaluation behind docs/results.md; `bench/ablations/evaluate_all.sh PART...` runs the named parts
-# (main oracle encoders refinement robustness shift shift-high), no argument = all. Outputs: docs/results/.
+# (main oracle encoders refinement robustness shift shift-high rehearsal), no argument = all. Outputs: docs/results/.
 set -e
 cd "$(dirname "$0")/../.."
 PY=.venv/bin/python
@@ -10,7 +10,7 @@ M="$PY bench/ablations/methods.py --data $D --out docs/results"
 # every fine-tuning run started from; recreate it with
 #   git show 8cae621:weights/pcfi-cpu-synth13.pt > runs/interim-pcfi-cpu-synth13.pt
 I=runs/interim-pcfi-cpu-synth13.pt
-parts=${*:-main oracle encoders refinement robustness shift shift-high}
+parts=${*:-main oracle encoders refinement robustness shift shift-high rehearsal}
 for part in $parts; do
   echo "== $part $(date -u +%T)"
   case $part in
@@ -46,6 +46,26 @@ for part in $parts; do
               .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split test --out "eval_out/shift-high-${w%%=*}" --no-progress > /dev/null
             done
             $PY bench/ablations/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
+    rehearsal) H=data_out/shifted-high R=weights/pcfi-cpu-synth13.pt  # docs/results.md section 6c: the release, not the interim
+            # fine-tuned with labelled synth13 batches beside the target terms (mixed) or alone (control), both:
+            #   pcfi finetune --data synth:$H --weights $R --source synth:$D --train all --steps 600 --batch-size 8 --lr 3e-5
+            #     --lr-schedule cosine --warmup-steps 20 --val-fraction 0.02 --eval-every 200 --log-every 20
+            #     mixed: --target-weight 100 --out runs/ft-mix-cov100    control: --target-weight 0 --out runs/ft-mix-ctrl
+            runs="before=$R control=runs/ft-mix-ctrl/last.pt mixed=runs/ft-mix-cov100/last.pt"
+            for split in val test; do
+              for w in $runs; do
+                [ -f "eval_out/rehearsal-$split-${w%%=*}/results.json" ] || \
+                  .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split $split --out "eval_out/rehearsal-$split-${w%%=*}" --no-progress > /dev/null
+              done
+              for pair in before:control before:mixed control:mixed; do
+                $PY bench/ablations/paired.py "eval_out/rehearsal-$split-${pair%%:*}" "eval_out/rehearsal-$split-${pair#*:}" --by object \
+                  --out "docs/results/rehearsal-$split-${pair%%:*}-${pair#*:}" > /dev/null
+              done
+            done
+            for w in $runs; do  # forgetting: the source domain's test views, as the main table scores them
+              [ -f "eval_out/rehearsal-synth13-${w%%=*}/results.json" ] || \
+                .venv/bin/pcfi evaluate --weights "${w#*=}" --data $D --split test --limit 390 --out "eval_out/rehearsal-synth13-${w%%=*}" --no-progress > /dev/null
+            done ;;
     *) echo "unknown part $part"; exit 2 ;;
   esac
 done
