@@ -47,24 +47,26 @@ for part in $parts; do
             done
             $PY bench/ablations/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
     rehearsal) H=data_out/shifted-high R=weights/pcfi-cpu-synth13.pt  # docs/results.md section 6c: the release, not the interim
-            # fine-tuned with labelled synth13 batches beside the target terms (mixed) or alone (control), both:
+            # Fine-tuned with labelled synth13 batches beside the target terms, or with the source batches alone (control):
             #   pcfi finetune --data synth:$H --weights $R --source synth:$D --train all --steps 600 --batch-size 8 --lr 3e-5
-            #     --lr-schedule cosine --warmup-steps 20 --val-fraction 0.02 --eval-every 200 --log-every 20
-            #     mixed: --target-weight 100 --out runs/ft-mix-cov100    control: --target-weight 0 --out runs/ft-mix-ctrl
-            runs="before=$R control=runs/ft-mix-ctrl/last.pt mixed=runs/ft-mix-cov100/last.pt"
-            for split in val test; do
-              for w in $runs; do
-                [ -f "eval_out/rehearsal-$split-${w%%=*}/results.json" ] || \
-                  .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split $split --out "eval_out/rehearsal-$split-${w%%=*}" --no-progress > /dev/null
+            #     --lr-schedule cosine --warmup-steps 20 --val-fraction 0.02 --eval-every 200 --log-every 20 --no-progress, and
+            #   control: --target-weight 0 --out runs/ft-mix-ctrl
+            #   mixed:   --target-weight 100 --out runs/ft-mix-cov100                                         (L_p + coverage)
+            #   paper:   --target-weight 100 --weight partial_to_full=1,coverage=0 --out runs/ft-mix-paper100    (L_d + L_p)
+            #   ldcov:   --target-weight 100 --weight partial_to_full=1,coverage=1 --out runs/ft-mix-ldcov100    (L_d + L_p + coverage)
+            runs="before=$R control=runs/ft-mix-ctrl/last.pt mixed=runs/ft-mix-cov100/last.pt paper=runs/ft-mix-paper100/last.pt ldcov=runs/ft-mix-ldcov100/last.pt"
+            for where in val test synth13; do
+              for w in $runs; do  # synth13: forgetting, on the source domain's test views as the main table scores them
+                args="--data $H --split $where"; [ $where = synth13 ] && args="--data $D --split test --limit 390"
+                [ -f "eval_out/rehearsal-$where-${w%%=*}/results.json" ] || \
+                  .venv/bin/pcfi evaluate --weights "${w#*=}" $args --out "eval_out/rehearsal-$where-${w%%=*}" --no-progress > /dev/null
               done
-              for pair in before:control before:mixed control:mixed; do
-                $PY bench/ablations/paired.py "eval_out/rehearsal-$split-${pair%%:*}" "eval_out/rehearsal-$split-${pair#*:}" --by object \
-                  --out "docs/results/rehearsal-$split-${pair%%:*}-${pair#*:}" > /dev/null
+              $PY bench/ablations/table.py $(for w in $runs; do echo "${w%%=*}=eval_out/rehearsal-$where-${w%%=*}"; done) \
+                --out "docs/results/rehearsal-$where" > /dev/null
+              for pair in before:control before:mixed control:mixed before:paper control:paper before:ldcov control:ldcov; do
+                $PY bench/ablations/paired.py "eval_out/rehearsal-$where-${pair%%:*}" "eval_out/rehearsal-$where-${pair#*:}" --by object \
+                  --out "docs/results/rehearsal-$where-${pair%%:*}-${pair#*:}" > /dev/null
               done
-            done
-            for w in $runs; do  # forgetting: the source domain's test views, as the main table scores them
-              [ -f "eval_out/rehearsal-synth13-${w%%=*}/results.json" ] || \
-                .venv/bin/pcfi evaluate --weights "${w#*=}" --data $D --split test --limit 390 --out "eval_out/rehearsal-synth13-${w%%=*}" --no-progress > /dev/null
             done ;;
     *) echo "unknown part $part"; exit 2 ;;
   esac

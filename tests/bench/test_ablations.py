@@ -84,3 +84,16 @@ def test_per_object_means_average_each_objects_views():
     objects, means = per_object(samples, "chamfer_l2")
     assert objects == ["car-1", "chair-7"]
     assert means == pytest.approx([(0 + 1 + 2 + 7) / 4, (10 + 11 + 12) / 3])
+
+
+def test_table_prints_the_runs_own_category_means_scaled(tmp_path):
+    import table
+
+    run = tmp_path / "run"
+    run.mkdir()
+    mean = {"chamfer_l2": 0.0421, "emd": 0.1, "iou": 0.3, "fscore": 0.02, "depth_mae": 0.45}
+    (run / "results.json").write_text(json.dumps({"methods": [{"name": "joint (w.pt)", "weights": "w.pt", "category_mean": mean,
+                                                                "samples": [{}, {}, {}]}]}))
+    row = table.headline(run)
+    assert row["views"] == 3 and row["chamfer_l2"] == pytest.approx(42.1) and row["depth_mae"] == pytest.approx(4.5)
+    assert "| before | 3 | 42.100 | 100.000 | 0.300 | 0.020 | 4.500 |" in table.markdown({"before": row})
