@@ -52,7 +52,7 @@ def finetune(
     source: str = typer.Option("", "--source", metavar="synth:DIR", help="Labelled source-domain set (what W was trained on): its supervised loss is added every step; default off."),
     source_weight: float = typer.Option(1.0, "--source-weight", help="Multiplier of the source batch's supervised loss."),
     source_batch_size: int = typer.Option(0, "--source-batch-size", help="Source views per step; 0 = --batch-size."),
-    target_weight: float = typer.Option(1.0, "--target-weight", help="Multiplier of the self-supervised loss; 0 with --source = rehearsal alone (the control)."),
+    target_weight: float = typer.Option(100.0, "--target-weight", help="Multiplier of the self-supervised loss (it is ~200x smaller than the source loss); 0 with --source = rehearsal alone (the control)."),
 ) -> None:
     """Fine-tune a trained model on unlabeled photos + masks with L_d and L_p (no 3D ground truth)."""
     from pc_from_image.training.finetune import FinetuneConfig

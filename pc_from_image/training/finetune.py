@@ -125,7 +125,9 @@ class FinetuneConfig:
     source: str = ""  # synth:DIR: labelled source-domain data (the set the model was trained on) whose supervised loss is added every step; "" = off
     source_weight: float = 1.0  # multiplier of the source batch's supervised loss (the joint stage's terms, as the start was trained)
     source_batch_size: int = 0  # source views per step; 0 = batch_size
-    target_weight: float = 1.0  # multiplier of the self-supervised loss on the unlabeled data; 0 with a source = rehearsal alone (the control)
+    # multiplier of the self-supervised loss; 0 with a source = rehearsal alone (the control). 100 because the
+    # terms are ~200x smaller than the joint loss (docs/finetune.md); without a source Adam makes the scale moot.
+    target_weight: float = 100.0
 
     @property
     def stage(self) -> str:
