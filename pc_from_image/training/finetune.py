@@ -25,6 +25,11 @@ unlabeled images (the starting weights are scored too, at step 0). last.pt, log.
 config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
 checkpoints of stage "finetune" that `pcfi reconstruct` and `pcfi evaluate` load.
 
+Rehearsal (``source`` = synth:DIR, the labelled set the model was trained on): every step adds the
+supervised joint loss of one source batch, with the loss weights the start was trained with, to
+``target_weight`` x the self-supervised loss. It stops the forgetting of the source domain; with
+target_weight 0 it is the control (rehearsal alone). docs/results.md section 6c measures both.
+
 Data sources (``FinetuneConfig.data`` = KIND:PATH):
     folder:DIR   photos + masks, paired as data.adapters.folder documents, each one made into the
                  network input by inference.prepare, i.e. exactly what `pcfi reconstruct` feeds
