@@ -57,7 +57,10 @@ for part in $parts; do
             # and with --train completion instead of --train all:
             #   cctrl:   --target-weight 0 --out runs/ft-mixc-ctrl
             #   cldcov:  --target-weight 100 --weight partial_to_full=1,coverage=1 --out runs/ft-mixc-ldcov100
-            runs="before=$R control=runs/ft-mix-ctrl/last.pt mixed=runs/ft-mix-cov100/last.pt paper=runs/ft-mix-paper100/last.pt ldcov=runs/ft-mix-ldcov100/last.pt cctrl=runs/ft-mixc-ctrl/last.pt cldcov=runs/ft-mixc-ldcov100/last.pt"
+            # and, picked on the val split after the rows above, 200 steps instead of 600 (--train all):
+            #   mixed200: --steps 200 --target-weight 100 --out runs/ft-mix-cov100-200
+            #   ctrl200:  --steps 200 --target-weight 0 --out runs/ft-mix-ctrl-200
+            runs="before=$R control=runs/ft-mix-ctrl/last.pt mixed=runs/ft-mix-cov100/last.pt paper=runs/ft-mix-paper100/last.pt ldcov=runs/ft-mix-ldcov100/last.pt cctrl=runs/ft-mixc-ctrl/last.pt cldcov=runs/ft-mixc-ldcov100/last.pt mixed200=runs/ft-mix-cov100-200/last.pt ctrl200=runs/ft-mix-ctrl-200/last.pt"
             for where in val test synth13; do
               for w in $runs; do  # synth13: forgetting, on the source domain's test views as the main table scores them
                 args="--data $H --split $where"; [ $where = synth13 ] && args="--data $D --split test --limit 390"
@@ -66,7 +69,7 @@ for part in $parts; do
               done
               $PY bench/ablations/table.py $(for w in $runs; do echo "${w%%=*}=eval_out/rehearsal-$where-${w%%=*}"; done) \
                 --out "docs/results/rehearsal-$where" > /dev/null
-              for pair in before:control before:mixed control:mixed before:paper control:paper before:ldcov control:ldcov before:cctrl before:cldcov cctrl:cldcov; do
+              for pair in before:control before:mixed control:mixed before:paper control:paper before:ldcov control:ldcov before:cctrl before:cldcov cctrl:cldcov before:mixed200 before:ctrl200 ctrl200:mixed200; do
                 $PY bench/ablations/paired.py "eval_out/rehearsal-$where-${pair%%:*}" "eval_out/rehearsal-$where-${pair#*:}" --by object \
                   --out "docs/results/rehearsal-$where-${pair%%:*}-${pair#*:}" > /dev/null
               done
