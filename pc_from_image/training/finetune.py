@@ -63,8 +63,8 @@ from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, 
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.losses.joint import LossWeights
-from pc_from_image.training.loop import LAST, TrainResult, _Run, as_float32, autocast, epoch_batches, evenly_spaced, labelled_samples, to_device
-from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_loss, stage_weights
+from pc_from_image.training.loop import LAST, TrainResult, _Run, epoch_batches, evenly_spaced, labelled_samples, to_device
+from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_weights
 
 STAGE = "finetune"
 DATA_KINDS = ("folder", "pix3d", "synth")
@@ -432,10 +432,7 @@ class _FinetuneRun(_Run):
         total, parts = super()._training_loss(batch)
         total = self.cfg.target_weight * total
         if self.source_set is not None:
-            source = to_device(self._source_items(self.step), self.device)
-            with autocast(self.device, self.use_amp):
-                outputs = self.ddp(source)
-            supervised, source_parts = stage_loss(as_float32(outputs), source, self.source_weights)
+            supervised, source_parts = self._loss_of(to_device(self._source_items(self.step), self.device), self.source_weights)
             total = total + self.cfg.source_weight * supervised
             parts["source"] = supervised.detach()
             if "chamfer" in source_parts:

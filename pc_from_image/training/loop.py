@@ -427,11 +427,15 @@ class _Run:
 
     # --- the loop -------------------------------------------------------------------------------
 
-    def _training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """(total, {term: detached value}) of one training batch, the network in training mode."""
+    def _loss_of(self, batch: dict[str, Any], weights: LossWeights) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """(total, {term: detached value}) of ``batch`` under ``weights``: the (DDP) forward, then stage_loss."""
         with autocast(self.device, self.use_amp):
             outputs = self.ddp(batch)
-        return stage_loss(as_float32(outputs), batch, self.weights)
+        return stage_loss(as_float32(outputs), batch, weights)
+
+    def _training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The loss one training step minimises, the network in training mode."""
+        return self._loss_of(batch, self.weights)
 
     def train_step(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """One optimizer update on one batch (already on the device); returns (total, parts)."""
