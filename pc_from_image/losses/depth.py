@@ -1,8 +1,17 @@
-"""Stage-1 losses of the depth network: masked depth L2 and the centre-placement loss."""
+"""Stage-1 losses of the depth network: masked depth L2 / L1 and the centre-placement loss."""
 
 from __future__ import annotations
 
 import torch
+
+
+def _masked_diff(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(pred - target zeroed outside the mask, masked pixel count >= 1); shapes as depth_loss."""
+    if pred.shape != target.shape or pred.shape != mask.shape:
+        raise ValueError(f"pred, target and mask must share a shape, got {tuple(pred.shape)}, {tuple(target.shape)}, {tuple(mask.shape)}")
+    m = mask > 0.5 if mask.dtype != torch.bool else mask
+    diff = torch.where(m, pred - torch.where(m, target, torch.zeros_like(target)), torch.zeros_like(pred))
+    return diff, m.sum().clamp(min=1)
 
 
 def depth_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -12,11 +21,18 @@ def depth_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> 
     Returns the mean squared error over all masked pixels of the batch (scalar). Target values
     outside the mask are ignored (they may be inf / nan). A batch without masked pixels gives 0.
     """
-    if pred.shape != target.shape or pred.shape != mask.shape:
-        raise ValueError(f"pred, target and mask must share a shape, got {tuple(pred.shape)}, {tuple(target.shape)}, {tuple(mask.shape)}")
-    m = mask > 0.5 if mask.dtype != torch.bool else mask
-    diff = torch.where(m, pred - torch.where(m, target, torch.zeros_like(target)), torch.zeros_like(pred))
-    return diff.pow(2).sum() / m.sum().clamp(min=1)
+    diff, count = _masked_diff(pred, target, mask)
+    return diff.pow(2).sum() / count
+
+
+def depth_l1_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Masked L1 on relative depth: the mean absolute error over all masked pixels of the batch.
+
+    Same shapes and rules as ``depth_loss``. It optimises the number `pcfi evaluate` reports
+    (relative-depth MAE) and weighs the few large errors at depth discontinuities less than L2.
+    """
+    diff, count = _masked_diff(pred, target, mask)
+    return diff.abs().sum() / count
 
 
 def center_loss(pred: torch.Tensor, target: torch.Tensor, K: torch.Tensor) -> torch.Tensor:

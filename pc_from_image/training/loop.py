@@ -64,7 +64,7 @@ LOG = "log.jsonl"
 CONFIG = "config.json"
 _PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 # Short names keep the progress line within a terminal; log.jsonl has the full names.
-_SHORT = {"total": "loss", "depth": "dep", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
+_SHORT = {"total": "loss", "depth": "dep", "depth_l1": "dl1", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
           "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp", "coverage": "cov", "source": "src"}
 
 

@@ -35,7 +35,7 @@ _GRID_TERMS = ("delta", "confidence")
 # harmful (CD slightly worse on held-out objects, IoU slightly better). L_d stays available
 # (--weight partial_to_full=1).
 FINETUNE_WEIGHTS = {"partial_to_full": 0.0, "projection": 1.0, "coverage": 1.0}
-_GT_TERMS = ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")  # need ground truth
+_GT_TERMS = ("depth", "depth_l1", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")  # need ground truth
 
 
 def model_kind(stage: str) -> str:
@@ -79,19 +79,19 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
         for name in _GRID_TERMS:
             setattr(w, name, 0.0)
     w = dataclasses.replace(w, **overrides)
-    if stage == "psgn" and any(getattr(w, n) for n in ("depth", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full")):
+    if stage == "psgn" and any(getattr(w, n) for n in ("depth", "depth_l1", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full")):
         raise ValueError("stage psgn predicts points only: it supports the chamfer and projection loss weights")
     if model_cfg.completion_kind == "pcn" and any(getattr(w, n) for n in _GRID_TERMS):
         raise ValueError("the PCN completion has no grid: loss weights delta and confidence must be 0")
     if stage == "depth" and any(getattr(w, n) for n in ("chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection")):
-        raise ValueError("stage depth runs the depth network only: it supports the depth and center loss weights")
+        raise ValueError("stage depth runs the depth network only: it supports the depth, depth_l1 and center loss weights")
     if stage == "finetune":
         if any(getattr(w, n) for n in _GT_TERMS):
             raise ValueError("stage finetune has no ground truth: it supports the partial_to_full, projection and coverage loss weights only")
         if not (w.partial_to_full or w.projection or w.coverage):
             raise ValueError("stage finetune: loss weights partial_to_full, projection and coverage are all 0; nothing to minimise")
-    if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "center", "partial_to_full")):
-        raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, center and partial_to_full must be 0")
+    if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "depth_l1", "center", "partial_to_full")):
+        raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, depth_l1, center and partial_to_full must be 0")
     return w
 
 

@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from pc_from_image.losses.depth import center_loss, depth_loss
+from pc_from_image.losses.depth import center_loss, depth_l1_loss, depth_loss
 
 
 def test_depth_loss_matches_loop_and_ignores_outside():
@@ -24,6 +24,22 @@ def test_depth_loss_matches_loop_and_ignores_outside():
     assert depth_loss(pred, target, torch.zeros_like(mask)).item() == 0.0
     with pytest.raises(ValueError, match="share a shape"):
         depth_loss(pred, target[:, 0], mask)
+
+
+def test_depth_l1_loss_matches_loop_and_gradient_is_the_sign():
+    torch.manual_seed(1)
+    pred, target = torch.randn(2, 1, 4, 5, dtype=torch.float64), torch.randn(2, 1, 4, 5, dtype=torch.float64)
+    mask = torch.rand(2, 1, 4, 5) > 0.3
+    target_bad = target.clone()
+    target_bad[~mask] = float("inf")
+    pixels = torch.nonzero(mask).tolist()
+    want = sum(abs((pred[tuple(i)] - target[tuple(i)]).item()) for i in pixels) / len(pixels)
+    assert math.isclose(depth_l1_loss(pred, target_bad, mask).item(), want, rel_tol=1e-12)
+    pred.requires_grad_(True)
+    depth_l1_loss(pred, target_bad, mask).backward()
+    sign = torch.sign(pred.detach() - target) / len(pixels)
+    assert torch.allclose(pred.grad[mask], sign[mask]) and bool((pred.grad[~mask] == 0).all())
+    assert depth_l1_loss(pred, target, torch.zeros_like(mask)).item() == 0.0
 
 
 def test_center_loss_formula():
