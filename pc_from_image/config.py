@@ -84,6 +84,7 @@ class CompletionConfig:
     num_points: int = 1024  # N = m * u^2 output points
     folding_hidden: tuple[int, ...] = (512, 512)  # hidden widths of each of the two folding MLPs
     patch_scale: float = 0.05  # half-extent of the fixed 2D patch grid, in object units
+    fold: bool = True  # False: no folding decoder, the m key points (grid + delta) are the output (needs patch_u = 1)
     max_encoded_points: int = 0  # nearest-neighbour search of the encoding among at most this many evenly spaced partial points; 0 = all
 
     def validate(self) -> None:
@@ -118,6 +119,8 @@ class CompletionConfig:
             raise ValueError(f"completion.max_encoded_points must be >= 0 (0 = all points), got {self.max_encoded_points}")
         if self.patch_u <= 0:
             raise ValueError(f"completion.patch_u must be positive, got {self.patch_u}")
+        if not self.fold and self.patch_u != 1:
+            raise ValueError(f"completion.fold=false outputs the key points themselves: patch_u must be 1, got {self.patch_u}")
         if self.num_points != self.num_keypoints * self.patch_u**2:
             raise ValueError(
                 f"completion.num_points must equal num_keypoints * patch_u^2 = "

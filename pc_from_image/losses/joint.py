@@ -12,7 +12,7 @@ Only the keys of losses with non-zero weight are needed.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 
 import torch
 
@@ -32,11 +32,30 @@ class LossWeights:
     chamfer: float = 1.0  # Chamfer of the final N points to the GT cloud
     keypoint_chamfer: float = 1.0  # Chamfer of the m key points to the GT cloud (PCN-style coarse loss)
     delta: float = 1.0  # grid delta head vs the GT cloud's BPS encoding
-    confidence: float = 1.0  # grid confidence head, BCE against the Gaussian distance target
+    confidence: float = 1.0  # grid confidence head, BCE against the confidence target
     partial_to_full: float = 1.0  # L_d, eq. 2 (joint stage)
     projection: float = 1.0  # L_p, eq. 3 (joint stage)
     coverage: float = 0.0  # silhouette coverage, L_p's reverse (ours, not the paper's): every mask pixel near a projected point
-    confidence_sigma: float | None = None  # width of the confidence target, object units; None = 2 / k
+    confidence_sigma: float | None = None  # width of the gaussian confidence target, object units; None = 2 / k
+    confidence_target: str = "gaussian"  # gaussian (soft, distance) | surface (the cell holds GT surface); losses.grid_targets
+    confidence_pos_weight: float = 1.0  # BCE weight of the positive class of the confidence target
+    delta_far_weight: float = 1.0  # delta-loss weight of cells more than 2 cells from the GT surface (1 = uniform)
+
+    # Fields that set how a term is computed rather than weigh one.
+    SETTINGS = ("confidence_sigma", "confidence_target", "confidence_pos_weight", "delta_far_weight")
+
+    @classmethod
+    def term_names(cls) -> list[str]:
+        """The loss terms (every field but the SETTINGS)."""
+        return [f.name for f in fields(cls) if f.name not in cls.SETTINGS]
+
+    def active_terms(self) -> list[str]:
+        """The terms with a non-zero weight."""
+        return [n for n in self.term_names() if getattr(self, n)]
+
+    def without_terms(self) -> "LossWeights":
+        """A copy with every term weight 0 and the settings kept."""
+        return replace(self, **{n: 0.0 for n in self.term_names()})
 
     @classmethod
     def depth_stage(cls) -> "LossWeights":
@@ -105,11 +124,11 @@ def joint_loss(
     if w.delta or w.confidence:
         gt = _need(batch, "gt_points", "delta/confidence", "batch")
         k = round(_need(outputs, "coarse", "delta/confidence", "outputs").shape[1] ** (1 / 3))
-        delta_t, conf_t = grid_targets(gt, k, w.confidence_sigma)
+        delta_t, conf_t = grid_targets(gt, k, w.confidence_sigma, w.confidence_target)
         if w.delta:
-            parts["delta"] = delta_loss(_need(outputs, "delta", "delta", "outputs"), delta_t)
+            parts["delta"] = delta_loss(_need(outputs, "delta", "delta", "outputs"), delta_t, w.delta_far_weight)
         if w.confidence:
-            parts["confidence"] = confidence_loss(_need(outputs, "confidence", "confidence", "outputs"), conf_t)
+            parts["confidence"] = confidence_loss(_need(outputs, "confidence", "confidence", "outputs"), conf_t, w.confidence_pos_weight)
     if w.partial_to_full:
         parts["partial_to_full"] = partial_to_full_loss(
             _need(outputs, "partial", "partial_to_full", "outputs"),

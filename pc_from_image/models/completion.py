@@ -10,6 +10,8 @@ Shapes for k = 32, width 1 (every size comes from ``CompletionConfig``):
     flatten 256*2^3 = 2048 -> FC 1024 -> FC 2048 -> reshape (256, 2, 2, 2)
     deconv 128 -> 4^3 (+e4)  -> deconv 64 -> 8^3 (+e3) -> deconv 32 -> 16^3 (+e2) -> deconv 32 -> 32^3 (+e1)
     1x1x1 heads: delta (3) and confidence logit (1) per grid point
+    top-m confident coarse points -> folding (u x u patch each) -> N = m u^2 points; or, with
+    ``fold=False``, the m key points are the output (m = N, u = 1)
 
 The second FC's size is C * (k / 2^levels)^3 so that it reshapes back into a 3D tensor
 (2048 = 256 * 2^3 here). The decoder skips (U-Net style concatenation) are our addition; the
@@ -80,9 +82,10 @@ class GridCompletion(nn.Module):
             cin = c + (skip if cfg.skip else 0)
         self.delta_head = nn.Conv3d(cin, 3, 1)
         self.confidence_head = nn.Conv3d(cin, 1, 1)
-        self.folding = FoldingDecoder(
-            fc1, cfg.num_keypoints, cfg.patch_u, tuple(scaled(h, cfg.width) for h in cfg.folding_hidden), cfg.patch_scale
-        )
+        if cfg.fold:
+            self.folding = FoldingDecoder(
+                fc1, cfg.num_keypoints, cfg.patch_u, tuple(scaled(h, cfg.width) for h in cfg.folding_hidden), cfg.patch_scale
+            )
 
     def forward(self, encoding: torch.Tensor) -> dict[str, torch.Tensor]:
         k = self.cfg.grid_k
@@ -106,7 +109,7 @@ class GridCompletion(nn.Module):
         confidence = volume_to_grid(self.confidence_head(x))[..., 0]
         coarse = grid_points(k, encoding.device, encoding.dtype)[None] + delta
         keypoints, index = select_keypoints(coarse, confidence, self.cfg.num_keypoints)
-        points = self.folding(keypoints, feature)
+        points = self.folding(keypoints, feature) if self.cfg.fold else keypoints
         return {
             "delta": delta,
             "coarse": coarse,

@@ -87,7 +87,12 @@ class TrainConfig:
         if unknown:
             raise ValueError(f"loss_weights: unknown terms {unknown}; known: {sorted(known)}")
         for name, value in self.loss_weights.items():
-            if name != "confidence_sigma" and (not isinstance(value, (int, float)) or value < 0):
+            if name == "confidence_target":
+                from pc_from_image.losses.grid_targets import CONFIDENCE_TARGETS
+
+                if value not in CONFIDENCE_TARGETS:
+                    raise ValueError(f"loss_weights.confidence_target must be one of {CONFIDENCE_TARGETS}, got {value!r}")
+            elif name != "confidence_sigma" and (not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0):
                 raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
         if not isinstance(self.overrides, dict) or not all(isinstance(k, str) for k in self.overrides):
             raise ValueError(f"overrides must map dotted keys to values, got {self.overrides!r}")

@@ -13,7 +13,6 @@ resumed equal N + M steps in one go.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import signal
@@ -165,6 +164,7 @@ def labelled_samples(
         with_silhouette_dt=bool(weights.projection),
         grid_targets_k=model_cfg.completion.grid_k if (weights.delta or weights.confidence) else 0,
         confidence_sigma=weights.confidence_sigma,
+        confidence_rule=weights.confidence_target,
     )
 
 
@@ -423,7 +423,7 @@ class _Run:
 
     def _term_names(self) -> list[str]:
         w = self.weights
-        return [f.name for f in dataclasses.fields(w) if f.name != "confidence_sigma" and getattr(w, f.name)]
+        return w.active_terms()
 
     # --- the loop -------------------------------------------------------------------------------
 

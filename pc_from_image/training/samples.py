@@ -71,10 +71,12 @@ class TrainingSamples(Dataset):
         with_silhouette_dt: bool = False,
         grid_targets_k: int = 0,
         confidence_sigma: float | None = None,
+        confidence_rule: str = "gaussian",
     ) -> None:
         self.views = views
         self.grid_targets_k = grid_targets_k
         self.confidence_sigma = confidence_sigma
+        self.confidence_rule = confidence_rule
         self.size = model_cfg.depth.input_size
         self.mean = torch.tensor(model_cfg.depth.mean, dtype=torch.float32).reshape(3, 1, 1)
         self.std = torch.tensor(model_cfg.depth.std, dtype=torch.float32).reshape(3, 1, 1)
@@ -113,6 +115,6 @@ class TrainingSamples(Dataset):
         if self.grid_targets_k:
             from pc_from_image.losses.grid_targets import grid_targets
 
-            delta, conf = grid_targets(item["points"][None], self.grid_targets_k, self.confidence_sigma)
+            delta, conf = grid_targets(item["points"][None], self.grid_targets_k, self.confidence_sigma, self.confidence_rule)
             out["grid_delta"], out["grid_confidence"] = delta[0], conf[0]
         return out

@@ -67,10 +67,10 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
     elif stage == "joint":
         w = LossWeights.joint()
     elif stage == "psgn":
-        w = LossWeights(**{f.name: 0.0 for f in dataclasses.fields(LossWeights) if f.name != "confidence_sigma"})
+        w = LossWeights().without_terms()
         w.chamfer = 1.0
     elif stage == "finetune":
-        w = LossWeights(**{f.name: 0.0 for f in dataclasses.fields(LossWeights) if f.name != "confidence_sigma"})
+        w = LossWeights().without_terms()
         for name, value in FINETUNE_WEIGHTS.items():
             setattr(w, name, value)
     else:
@@ -110,14 +110,14 @@ def stage_loss(
     rest = dataclasses.replace(w, delta=0.0, confidence=0.0)
     total: torch.Tensor | float = 0.0
     parts: dict[str, torch.Tensor] = {}
-    if any(getattr(rest, f.name) for f in dataclasses.fields(rest) if f.name != "confidence_sigma"):
+    if rest.active_terms():
         total, parts = joint_loss(outputs, batch, rest)
     if w.delta:
-        d = delta_loss(outputs["delta"], batch["grid_delta"])
+        d = delta_loss(outputs["delta"], batch["grid_delta"], w.delta_far_weight)
         total = total + w.delta * d
         parts["delta"] = d.detach()
     if w.confidence:
-        c = confidence_loss(outputs["confidence"], batch["grid_confidence"])
+        c = confidence_loss(outputs["confidence"], batch["grid_confidence"], w.confidence_pos_weight)
         total = total + w.confidence * c
         parts["confidence"] = c.detach()
     return total, parts

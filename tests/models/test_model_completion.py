@@ -57,6 +57,16 @@ def test_three_level_completion_on_k8(make_config):
     assert out["points"].shape == (1, 128, 3)
 
 
+def test_unfolded_completion_outputs_its_key_points(make_config):
+    cfg = dataclasses.replace(make_config().completion, fold=False, patch_u=1, num_keypoints=128, num_points=128)
+    net = GridCompletion(cfg)
+    assert not hasattr(net, "folding")
+    out = net(torch.randn(2, 16**3, 3))
+    assert out["points"].shape == (2, 128, 3) and torch.equal(out["points"], out["keypoints"])
+    with pytest.raises(ValueError, match="patch_u must be 1"):
+        dataclasses.replace(cfg, patch_u=2, num_points=512).validate()
+
+
 def test_patch_grid():
     g = patch_grid(2, 0.05)
     assert torch.allclose(g, torch.tensor([[-0.05, -0.05], [0.05, -0.05], [-0.05, 0.05], [0.05, 0.05]]))

@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
 from pc_from_image.training.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
+from pc_from_image.losses.joint import LossWeights
 from pc_from_image.training.config import TrainConfig
 from pc_from_image.training.finetune import (
     ITEM_KEYS,
@@ -212,8 +213,7 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
 
     run = _built_run(_cfg(photos, joint_ckpt, tmp_path / "r", freeze_bn=freeze_bn, train=train, loss_weights=weights))
     terms = {**FINETUNE_WEIGHTS, **weights}
-    assert {k: v for k, v in run.weights.to_dict().items() if k != "confidence_sigma"} == {
-        k: terms.get(k, 0.0) for k in run.weights.to_dict() if k != "confidence_sigma"}
+    assert {k: getattr(run.weights, k) for k in LossWeights.term_names()} == {k: terms.get(k, 0.0) for k in LossWeights.term_names()}
     batch = default_collate([run.train_set[i] for i in range(2)])
     before = {k: v.clone() for k, v in run.model.state_dict().items()}
 
