@@ -48,6 +48,8 @@ class TrainConfig:
     loss_weights: dict[str, float] = field(default_factory=dict)  # overrides of the stage's LossWeights fields
     num_workers: int = 0  # DataLoader worker processes (0 = load in the training process)
     preload: str = "memory"  # memory (decode all now) | memmap (decode once to DATA/cache) | lazy
+    completion_cache: str = ""  # stage completion: folder of cached GT-partial encodings and grid targets (built on first use); "" = compute per step
+    cache_views: int = 0  # views per train object the completion cache holds, evenly spaced (0 = all)
     device: str = "auto"  # auto (cuda when present) | cpu | cuda
     amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
     init_from: str | list[str] | None = None  # checkpoint(s) of earlier stages whose matching networks start this one (see loop.choose_init_sources)
@@ -82,6 +84,10 @@ class TrainConfig:
             raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
         if self.preload not in PRELOADS:
             raise ValueError(f"preload must be one of {PRELOADS}, got {self.preload!r}")
+        if self.completion_cache and self.stage != "completion":
+            raise ValueError(f"completion_cache is for stage completion (cached GT partial clouds), not {self.stage!r}")
+        if self.cache_views < 0:
+            raise ValueError(f"cache_views must be >= 0 (0 = all views), got {self.cache_views}")
         known = _loss_weight_names()
         unknown = sorted(set(self.loss_weights) - set(known))
         if unknown:

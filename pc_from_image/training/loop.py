@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
-from torch.utils.data import DataLoader, DistributedSampler, Subset
+from torch.utils.data import DataLoader, Dataset, DistributedSampler, Subset
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.io.atomic import atomic_write_text
@@ -166,6 +166,11 @@ def labelled_samples(
         confidence_sigma=weights.confidence_sigma,
         confidence_rule=weights.confidence_target,
     )
+
+
+def _stored_points(data: str | Path) -> int:
+    """GT surface samples stored per object in a `pcfi synth` data set (its manifest's gt_points)."""
+    return int(json.loads((Path(data) / "manifest.json").read_text())["gt_points"])
 
 
 class _JsonlLog:
@@ -339,8 +344,11 @@ class _Run:
         cfg = self.cfg
         cats = list(cfg.categories) or None
         preload = _PRELOAD[cfg.preload]
-        self.train_set = labelled_samples(cfg.data, "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
-        val_set = labelled_samples(cfg.data, "val", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
+        if cfg.completion_cache:
+            self.train_set, val_set = self._cached_completion_sets()
+        else:
+            self.train_set = labelled_samples(cfg.data, "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
+            val_set = labelled_samples(cfg.data, "val", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
         picked = evenly_spaced(len(val_set), cfg.val_items)
         self.val_count = len(picked)
         self.val_set = Subset(val_set, picked[self.ctx.rank :: self.ctx.world_size])
@@ -353,6 +361,31 @@ class _Run:
                 f"the train split of {cfg.data} has {len(self.train_set)} views ({len(self.sampler)} per process), "
                 f"fewer than --batch-size {cfg.batch_size}; lower the batch size or render more objects"
             )
+
+    def _cached_completion_sets(self) -> tuple[Dataset, Dataset]:
+        """Train and val splits of the completion cache, built first where missing (rank 0 builds)."""
+        from pc_from_image.training import completion_cache as cc
+
+        cfg = self.cfg
+        if cfg.categories:
+            raise ValueError("completion_cache holds every category; drop --categories or train without the cache")
+        root = Path(cfg.completion_cache)
+        sets = []
+        for split, per_object in (("train", cfg.cache_views), ("val", 1)):
+            spec = cc.CacheSpec(
+                data=str(cfg.data), split=split, grid_k=self.model_cfg.completion.grid_k, views_per_object=per_object,
+                target_points=_stored_points(cfg.data), points=cfg.gt_points,
+                max_encoded_points=self.model_cfg.completion.max_encoded_points, input_size=self.model_cfg.depth.input_size,
+            )
+            folder = root / split
+            if self.ctx.is_main and not cc.is_complete(folder, spec):
+                if self.ctx.is_main:
+                    print(f"building the completion cache {folder} (resumable)", flush=True)
+                cc.build_split(spec, folder, self.model_cfg)
+            barrier(self.ctx)
+            w = self.weights
+            sets.append(cc.CachedCompletionSamples(folder, w.confidence_target, w.confidence_sigma))
+        return sets[0], sets[1]
 
     def _loader(self, dataset, batch_sampler, epoch: int) -> DataLoader:
         cfg = self.cfg
@@ -408,7 +441,7 @@ class _Run:
                 with autocast(self.device, self.use_amp):
                     outputs = self.forward(batch)
                 total, parts = stage_loss(as_float32(outputs), batch, self.weights)
-                b = batch["image"].shape[0]
+                b = int(batch["category"].shape[0])
                 for k, v in {"total": total.detach(), **parts}.items():
                     sums[k] = sums.get(k, 0.0) + float(v) * b
                 n += b

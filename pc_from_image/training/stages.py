@@ -179,6 +179,8 @@ class StageForward(nn.Module):
             depth, code = m.depth_net(batch["image"], batch["mask"])
             center = center_from_code(code, batch["K"].to(depth.dtype), m.config.depth.input_size)
             return {"depth_rel": depth, "center_code": code, "center": center}
+        if self.stage == "completion" and "encoding" in batch:  # training.completion_cache
+            return m.completion(batch["encoding"])
         if self.stage in ("completion", "pcn"):
             partial, valid = backproject_object(batch["gt_depth_rel"][:, 0], batch["mask"][:, 0], batch["K"], batch["gt_center"])
             return m.complete(partial, valid)

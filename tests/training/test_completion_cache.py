@@ -1,0 +1,97 @@
+"""The completion cache holds exactly what the uncached completion step computes, resumes, and trains."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from pc_from_image.config import get_preset
+from pc_from_image.data.dataset import SynthDataset
+from pc_from_image.encoding.bps import bps_encode
+from pc_from_image.geometry.projection import backproject_object
+from pc_from_image.losses.grid_targets import grid_targets
+from pc_from_image.training import completion_cache as cc
+from pc_from_image.training.config import TrainConfig, apply_overrides
+from pc_from_image.training.loop import train
+from pc_from_image.training.samples import TrainingSamples
+
+
+def _spec(data, per_object=0, points=64):
+    return cc.CacheSpec(data=str(data), split="train", grid_k=16, views_per_object=per_object, target_points=512,
+                        points=points, max_encoded_points=0, input_size=32)
+
+
+@pytest.fixture(scope="module")
+def model_cfg(tiny_overrides):
+    return apply_overrides(get_preset("cpu"), tiny_overrides)
+
+
+def test_picked_views_are_evenly_spaced_per_object():
+    assert cc.picked_views(2, 12, 3).tolist() == [0, 6, 11, 12, 18, 23]
+    assert cc.picked_views(2, 3, 0).tolist() == [0, 1, 2, 3, 4, 5]
+    with pytest.raises(ValueError, match="views_per_object"):
+        cc.picked_views(2, 3, 4)
+
+
+def test_cache_equals_the_uncached_encoding_and_targets(tiny_data, model_cfg, tmp_path):
+    folder = cc.build_split(_spec(tiny_data), tmp_path / "train", model_cfg)
+    cached = cc.CachedCompletionSamples(folder, rule="surface")
+    samples = TrainingSamples(SynthDataset(tiny_data, "train", preload=False, n_points=512), model_cfg)
+    assert len(cached) == len(samples) == 6
+    for i in range(len(cached)):
+        item, got = samples[i], cached[i]
+        partial, valid = backproject_object(item["gt_depth_rel"][None, 0], item["mask"][None, 0], item["K"][None], item["gt_center"][None])
+        enc = bps_encode(partial, 16, valid)[0]
+        delta, conf = grid_targets(item["gt_points"][None], 16, rule="surface")
+        # float16 storage: relative error <= 2^-11 of values below 2 in magnitude
+        assert torch.allclose(got["encoding"], enc, atol=1e-3, rtol=0)
+        assert torch.allclose(got["grid_delta"], delta[0], atol=1e-3, rtol=0)
+        assert torch.allclose(got["gt_points"], item["gt_points"][:64], atol=1e-3, rtol=0)
+        # cells whose |delta|_inf sits within float16 rounding of the half cell may flip
+        margin = (delta[0].abs().amax(-1) - 1.0 / 16).abs() > 1e-3
+        assert torch.equal(got["grid_confidence"][margin], conf[0][margin])
+        assert int(got["category"]) == int(item["category"])
+
+
+def test_cache_resumes_and_refuses_another_spec(tiny_data, model_cfg, tmp_path):
+    whole = cc.build_split(_spec(tiny_data), tmp_path / "whole", model_cfg)
+    calls = []
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_first_chunk(done, total):
+        calls.append(done)
+        raise Stop
+
+    with pytest.raises(Stop):
+        cc.build_split(_spec(tiny_data), tmp_path / "part", model_cfg, progress=stop_after_first_chunk, chunk=4)
+    meta = json.loads((tmp_path / "part" / cc.META).read_text())
+    assert (meta["done"], meta["views"]) == (4, 6) and not cc.is_complete(tmp_path / "part", _spec(tiny_data))
+    with pytest.raises(ValueError, match="unfinished"):
+        cc.CachedCompletionSamples(tmp_path / "part")
+    cc.build_split(_spec(tiny_data), tmp_path / "part", model_cfg, chunk=4)
+    assert cc.is_complete(tmp_path / "part", _spec(tiny_data))
+    for name in ("encoding", "delta", "points"):
+        assert np.array_equal(np.load(whole / f"{name}.npy"), np.load(tmp_path / "part" / f"{name}.npy"))
+    with pytest.raises(ValueError, match="holds a completion cache"):
+        cc.build_split(_spec(tiny_data, points=32), tmp_path / "part", model_cfg)
+
+
+def test_completion_stage_trains_from_the_cache(tiny_data, tiny_overrides, tmp_path):
+    cfg = TrainConfig(stage="completion", data=str(tiny_data), out=str(tmp_path / "run"), overrides=tiny_overrides, steps=3,
+                      batch_size=2, lr=1e-3, eval_every=0, progress=False, gt_points=64, completion_cache=str(tmp_path / "cache"),
+                      loss_weights={"confidence_target": "surface", "confidence_pos_weight": 10.0, "delta_far_weight": 0.1})
+    result = train(cfg.validate())
+    assert result.step == 3
+    for split, views in (("train", 6), ("val", 1)):  # val caches one view per object
+        meta = json.loads((tmp_path / "cache" / split / cc.META).read_text())
+        assert meta["done"] == meta["views"] == views and meta["spec"]["points"] == 64
+    records = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
+    end = [r for r in records if r.get("event") == "end"]
+    assert end and "chamfer" in json.dumps(end[-1])
+    with pytest.raises(ValueError, match="completion_cache is for stage completion"):
+        TrainConfig(stage="joint", data="d", out="o", completion_cache="c").validate()
