@@ -13,21 +13,9 @@ from pathlib import Path
 import typer
 
 from pc_from_image.cli.errors import fail
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS, WEIGHTS_ENV, default_weights  # noqa: F401 - light: os, pathlib
 
-SHIPPED_WEIGHTS = Path("weights") / "pcfi-cpu-synth13.pt"
-WEIGHTS_ENV = "PCFI_WEIGHTS"
-
-
-def default_weights() -> Path | None:
-    """$PCFI_WEIGHTS if set, else the shipped checkpoint beside the package's repo root or under the cwd."""
-    env = os.environ.get(WEIGHTS_ENV)
-    if env:
-        return Path(env)
-    repo_root = Path(__file__).resolve().parents[2]
-    for candidate in (repo_root / SHIPPED_WEIGHTS, Path.cwd() / SHIPPED_WEIGHTS):
-        if candidate.is_file():
-            return candidate
-    return None
+INTERRUPTED_EXIT = 130  # the shell's code for a run ended by Ctrl-C (128 + SIGINT)
 
 
 def _check_out(out: Path) -> None:
@@ -52,14 +40,15 @@ def reconstruct(
     focal_mm: float = typer.Option(None, "--focal-mm", help="Focal length in mm (needs --sensor-mm).", show_default=False),
     sensor_mm: float = typer.Option(None, "--sensor-mm", help="Sensor width in mm along the upright photo's width.", show_default=False),
     fov: float = typer.Option(None, "--fov", help="Horizontal field of view in degrees (when EXIF has no focal length).", show_default=False),
-    formats: str = typer.Option("ply", "--format", help="Cloud formats, comma-separated: ply, obj, npz."),
+    formats: str = typer.Option("ply", "--format", help="Cloud formats, comma-separated: ply, obj, npz, glb."),
     frame: str = typer.Option("object", "--frame", help="'object' (view object frame) or 'camera' (the photo's camera frame, object-radius units)."),
     points: int = typer.Option(None, "--points", help="Resample the completed cloud to N points (N <= the model's).", show_default=False),
     sampling: str = typer.Option("fps", "--sampling", help="How --points picks points: 'fps' (farthest point) or 'random'."),
     seed: int = typer.Option(None, "--seed", help="Seed for --sampling random (default 0) or a random fps start.", show_default=False),
     batch_size: int = typer.Option(16, "--batch-size", help="Photos per forward pass."),
-    skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip photos whose outputs (sidecar included) already exist."),
-    fsync: bool = typer.Option(False, "--fsync", help="Flush each output to disk before its rename (survives a power loss; slower)."),
+    skip_existing: bool = typer.Option(False, "--skip-existing", metavar="", help="Skip photos whose outputs (sidecar included) already exist."),
+    save_mask: bool = typer.Option(False, "--save-mask", metavar="", help="Also write X.mask.png: the mask used (file, alpha or auto), at the photo's size."),
+    fsync: bool = typer.Option(False, "--fsync", metavar="", help="Flush each output to disk before its rename (survives a power loss; slower)."),
     weights: Path = typer.Option(None, "--weights", help=f"Checkpoint (default ${WEIGHTS_ENV}, else {SHIPPED_WEIGHTS}).", show_default=False),
     device: str = typer.Option("auto", "--device", help="cpu, cuda or auto."),
 ) -> None:
@@ -73,7 +62,7 @@ def reconstruct(
     fmt_list = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
     try:
         focal = FocalOptions(focal_px, focal_mm, sensor_mm, fov).validate()
-        options = OutputOptions(formats=fmt_list, frame=frame, points=points, sampling=sampling, seed=seed, fsync=fsync)
+        options = OutputOptions(formats=fmt_list, frame=frame, points=points, sampling=sampling, seed=seed, fsync=fsync, save_mask=save_mask)
     except ValueError as exc:
         raise fail(f"{' '.join(str(exc).split())}; see pcfi reconstruct --help") from None
     if batch_size < 1:
@@ -123,26 +112,60 @@ def _run(jobs, rec, out: Path, focal, options, skip_existing: bool, started: flo
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
     from rich.table import Table
 
-    from pc_from_image.inference.batch import run_jobs, summarise
+    from pc_from_image.inference.batch import Interrupted, run_jobs, summarise
 
     console = Console(stderr=True)
     columns = (TextColumn("[bold]reconstruct"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn())
+    done = []
     with Progress(*columns, console=console, transient=False) as bar:
         task = bar.add_task("photos", total=len(jobs))
 
         def _report(outcome) -> None:
+            done.append(outcome)
             if outcome.status == "failed":
                 bar.console.print(f"error: {outcome.message}", markup=False, highlight=False, soft_wrap=True)
-            for note in outcome.warnings:
-                bar.console.print(f"warning: {outcome.job.image}: {note}", markup=False, highlight=False, soft_wrap=True)
             bar.advance(task)
 
-        outcomes = run_jobs(jobs, rec, out, focal, options, skip_existing, on_outcome=_report)
+        try:
+            outcomes = run_jobs(jobs, rec, out, focal, options, skip_existing, on_outcome=_report)
+        except Interrupted as stop:
+            outcomes = None
+            interrupted = stop
+    for line in note_lines(done):
+        console.print(line, markup=False, highlight=False, soft_wrap=True)
+    if outcomes is None:
+        console.print(
+            f"interrupted: {interrupted.written} written, {interrupted.left} left; rerun with --skip-existing",
+            markup=False, highlight=False, soft_wrap=True,
+        )
+        raise typer.Exit(code=INTERRUPTED_EXIT)
     summary = summarise(outcomes, started)
     table = Table(title=f"pcfi reconstruct -> {out}", show_header=False)
     table.add_row("ok / failed / skipped", f"{summary.ok} / {summary.failed} / {summary.skipped}")
     table.add_row("time", f"{summary.seconds:.1f} s ({summary.images_per_second:.2f} images/s)")
-    table.add_row("weights", f"{rec.info['file']} ({rec.info['stage']}, step {rec.info['step']}, {rec.device})")
+    table.add_row("weights", rec.describe())
     console.print(table)
     if summary.failed:
         raise typer.Exit(code=1)
+
+
+NOTE_SUMMARY = {
+    "border": "the object touches the image border (it may be cut off; the crop is padded with black)",
+    "small": "the object is under half the network's input size across (the crop is enlarged)",
+}
+MAX_NAMED = 5  # photos named in a summary line; the rest are counted
+
+
+def note_lines(outcomes) -> list[str]:
+    """One `warning:` line per kind of note over all photos of a run (each photo's own text is in its sidecar)."""
+    by_kind: dict[str, list[str]] = {}
+    for outcome in outcomes:
+        for note in outcome.notes:
+            by_kind.setdefault(note.kind, []).append(str(outcome.job.image))
+    total = len(outcomes)
+    lines = []
+    for kind, names in by_kind.items():
+        shown = ", ".join(names[:MAX_NAMED]) + (f" and {len(names) - MAX_NAMED} more" if len(names) > MAX_NAMED else "")
+        what = NOTE_SUMMARY.get(kind, kind)
+        lines.append(f"warning: {len(names)} of {total} photos: {what}: {shown} (details in their .json)")
+    return lines

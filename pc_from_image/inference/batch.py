@@ -10,7 +10,7 @@ from pathlib import Path
 
 from pc_from_image.inference.inputs import Job
 from pc_from_image.inference.outputs import OutputOptions, OutputWriteError, is_complete, output_paths, write_outputs
-from pc_from_image.inference.prepare import FocalOptions, Prepared, prepare
+from pc_from_image.inference.prepare import FocalOptions, Note, Prepared
 from pc_from_image.inference.reconstructor import Reconstructor
 from pc_from_image.io.errors import InputFileError
 
@@ -20,13 +20,24 @@ STATUSES = ("ok", "failed", "skipped")
 @dataclass
 class Outcome:
     """What happened to one job: status "ok" | "failed" | "skipped"; message: one line (failures);
-    sidecar: the written sidecar path (ok); warnings: notes about the input (ok)."""
+    sidecar: the written sidecar path (ok); notes: remarks about the input (ok)."""
 
     job: Job
     status: str
     message: str = ""
     sidecar: Path | None = None
-    warnings: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
+
+
+class Interrupted(Exception):
+    """Ctrl-C during run_jobs: the photos finished before it (their files complete) and how many were left."""
+
+    def __init__(self, outcomes: list[Outcome], total: int) -> None:
+        self.outcomes = outcomes
+        self.total = total
+        self.written = sum(o.status == "ok" for o in outcomes)
+        self.left = total - len(outcomes)
+        super().__init__(f"interrupted: {self.written} written, {self.left} left")
 
 
 def one_line(text: str) -> str:
@@ -54,8 +65,12 @@ def run_jobs(
 
     A batch's outputs are written by one writer thread while the main thread prepares the next
     batch and runs the model on it (the writing is PNG / PLY encoding and file I/O, which
-    overlaps the forward pass). on_outcome is called in the main thread as each job finishes,
-    in job order except that failures before the model (unreadable photo, bad mask) come at once.
+    overlaps the forward pass). on_outcome is called in the main thread as each job finishes
+    (written photos are reported as soon as their files are, checked before every photo), in
+    job order except that failures before the model (unreadable photo, bad mask) come at once.
+
+    KeyboardInterrupt: the photo being written is finished (files of a photo are never left
+    half), then Interrupted is raised with the outcomes so far; the rest are not started.
     """
     outcomes: dict[int, Outcome] = {}
     writing: list[tuple[int, Future]] = []
@@ -65,17 +80,17 @@ def run_jobs(
         if on_outcome is not None:
             on_outcome(outcome)
 
-    def _drain() -> None:
-        for index, future in writing:
+    def _drain(finished_only: bool = False) -> None:
+        while writing and (not finished_only or writing[0][1].done()):
+            index, future = writing.pop(0)
             _done(index, future.result())
-        writing.clear()
 
     def _write(job: Job, prep: Prepared, result) -> Outcome:
         try:
             write_outputs(out_dir, job.stem, prep, result, options, reconstructor.info, reconstructor.device, input_label=str(job.image))
         except Exception as exc:  # noqa: BLE001 - reported as one line, the batch goes on
             return Outcome(job, "failed", _failure(job, exc))
-        return Outcome(job, "ok", sidecar=output_paths(out_dir, job.stem, options.formats)["sidecar"], warnings=list(prep.warnings))
+        return Outcome(job, "ok", sidecar=output_paths(out_dir, job.stem, options.formats, options.save_mask)["sidecar"], notes=list(prep.notes))
 
     pending: list[tuple[int, Job, Prepared]] = []
 
@@ -84,12 +99,12 @@ def run_jobs(
             return
         items = [p for _, _, p in pending]
         try:
-            results = reconstructor.reconstruct(items)
+            results = reconstructor.run(items)
         except Exception:  # noqa: BLE001 - retry one by one so one bad photo fails alone
             results = []
             for p in items:
                 try:
-                    results.extend(reconstructor.reconstruct([p]))
+                    results.extend(reconstructor.run([p]))
                 except Exception as exc:  # noqa: BLE001
                     results.append(exc)
         _drain()  # at most one batch is being written while the next one runs
@@ -102,23 +117,39 @@ def run_jobs(
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pcfi-write") as writer:
         writer.submit(_import_writers)  # ~0.35 s of imports (trimesh above all) beside the first batch
-        for index, job in enumerate(jobs):
-            if job.error is not None:
-                _done(index, Outcome(job, "failed", one_line(job.error)))
-                continue
-            if skip_existing and is_complete(out_dir, job.stem, options.formats):
-                _done(index, Outcome(job, "skipped", f"{job.image}: outputs exist"))
-                continue
-            try:
-                prepared = prepare(job.image, job.mask, focal, reconstructor.preprocessing)
-            except Exception as exc:  # noqa: BLE001 - one line per bad photo, the others continue
-                _done(index, Outcome(job, "failed", _failure(job, exc)))
-                continue
-            pending.append((index, job, prepared))
-            if len(pending) >= reconstructor.batch_size:
-                _flush(writer)
-        _flush(writer)
-        _drain()
+        try:
+            for index, job in enumerate(jobs):
+                _drain(finished_only=True)
+                if job.error is not None:
+                    _done(index, Outcome(job, "failed", one_line(job.error)))
+                    continue
+                if skip_existing and is_complete(out_dir, job.stem, options.formats, options.save_mask):
+                    _done(index, Outcome(job, "skipped", f"{job.image}: outputs exist"))
+                    continue
+                try:
+                    prepared = reconstructor.prepare(job.image, job.mask, focal)
+                except Exception as exc:  # noqa: BLE001 - one line per bad photo, the others continue
+                    _done(index, Outcome(job, "failed", _failure(job, exc)))
+                    continue
+                pending.append((index, job, prepared))
+                if len(pending) >= reconstructor.batch_size:
+                    _flush(writer)
+            _flush(writer)
+            _drain()
+        except KeyboardInterrupt:
+            # The writer thread is not interrupted: what it has started it finishes, and those
+            # photos count as written; what waits in the queue is dropped.
+            pending.clear()
+            for _, future in writing:
+                future.cancel()
+            finished = []
+            for index, future in writing:
+                if not future.cancelled():
+                    finished.append((index, future.result()))
+            writing.clear()
+            for index, outcome in finished:
+                _done(index, outcome)
+            raise Interrupted([outcomes[i] for i in sorted(outcomes)], len(jobs)) from None
     return [outcomes[i] for i in sorted(outcomes)]
 
 

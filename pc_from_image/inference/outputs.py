@@ -2,9 +2,11 @@
 
 For an output stem X (from the photo's path relative to its input root, see ``safe_stem``):
 
-    X.ply | X.obj | X.npz        the completed cloud (one file per --format)
+    X.ply | X.obj | X.npz | X.glb  the completed cloud, coloured (one file per --format)
     X.partial.ply ...            the visible surface back-projected from the predicted depth (crop colours)
     X.depth.png                  16-bit z-depth of the S x S crop in object units (io.depth encoding)
+    X.depth_full.png             the same depth at the upright photo's size, aligned with it
+    X.mask.png                   with save_mask: the mask used, at the upright photo's size
     X.depth_preview.png          colour-mapped depth, for people
     X.preview.png                the input crop and the cloud from three viewpoints (io.preview)
     X.json                       sidecar: intrinsics and their source, crop box, frame, timings, weights
@@ -30,7 +32,7 @@ from pc_from_image.inference.prepare import Prepared
 from pc_from_image.inference.reconstructor import Result
 from pc_from_image.inference.resample import METHODS, resample_indices
 
-CLOUD_FORMATS = ("ply", "obj", "npz")
+CLOUD_FORMATS = ("ply", "obj", "npz", "glb")
 FRAMES = ("object", "camera")
 SIDECAR_VERSION = 1
 _ODD = re.compile(r"[^\w .,+=@()\[\]-]")  # \w is Unicode-aware: letters of any script stay
@@ -60,10 +62,18 @@ class OutputOptions:
     seed: int | None = None  # fps: None = start farthest from the centroid; random: None = seed 0
     preview_size: int = 256  # side of each preview panel in pixels
     fsync: bool = False  # flush every output to disk before its rename (survives a power loss; ~12 ms more per photo)
+    save_mask: bool = False  # also write X.mask.png: the mask used, at the upright photo's size
 
     def __post_init__(self) -> None:
-        if not self.formats or len(set(self.formats)) != len(self.formats) or set(self.formats) - set(CLOUD_FORMATS):
-            raise ValueError(f"formats must be distinct names from {CLOUD_FORMATS}, got {self.formats}")
+        known = ", ".join(CLOUD_FORMATS)
+        if not self.formats:
+            raise ValueError(f"--format: give at least one cloud format; formats: {known}")
+        unknown = [f for f in self.formats if f not in CLOUD_FORMATS]
+        if unknown:
+            raise ValueError(f"--format: unknown format {unknown[0]!r}; formats: {known} (comma-separated, e.g. --format ply,glb)")
+        twice = sorted({f for f in self.formats if self.formats.count(f) > 1})
+        if twice:
+            raise ValueError(f"--format: {twice[0]!r} is listed twice; list each format once")
         if self.frame not in FRAMES:
             raise ValueError(f"frame must be one of {FRAMES}, got {self.frame!r}")
         if self.points is not None and (isinstance(self.points, bool) or int(self.points) != self.points or self.points < 1):
@@ -104,19 +114,24 @@ def safe_stem(rel: PurePath | str) -> PurePosixPath:
     return PurePosixPath(*[safe_part(d) for d in dirs], safe_part(stem, keep_dots=False))
 
 
-def output_paths(out_dir: Path, stem: PurePosixPath, formats: tuple[str, ...]) -> dict[str, Path | dict[str, Path]]:
-    """{"cloud": {fmt: path}, "partial": {fmt: path}, "depth", "depth_preview", "preview", "sidecar"}."""
+def output_paths(out_dir: Path, stem: PurePosixPath, formats: tuple[str, ...], save_mask: bool = False) -> dict[str, Path | dict[str, Path]]:
+    """{"cloud": {fmt: path}, "partial": {fmt: path}, "depth", "depth_full", "depth_preview", "preview",
+    ["mask",] "sidecar"} (the sidecar last: it is written last)."""
     base = Path(out_dir) / Path(*stem.parts)
     name = base.name
     d = base.parent
-    return {
+    paths: dict[str, Path | dict[str, Path]] = {
         "cloud": {f: d / f"{name}.{f}" for f in formats},
         "partial": {f: d / f"{name}.partial.{f}" for f in formats},
         "depth": d / f"{name}.depth.png",
+        "depth_full": d / f"{name}.depth_full.png",
         "depth_preview": d / f"{name}.depth_preview.png",
         "preview": d / f"{name}.preview.png",
-        "sidecar": d / f"{name}.json",
     }
+    if save_mask:
+        paths["mask"] = d / f"{name}.mask.png"
+    paths["sidecar"] = d / f"{name}.json"
+    return paths
 
 
 def all_paths(paths: dict) -> list[Path]:
@@ -126,9 +141,9 @@ def all_paths(paths: dict) -> list[Path]:
     return out
 
 
-def is_complete(out_dir: Path, stem: PurePosixPath, formats: tuple[str, ...]) -> bool:
+def is_complete(out_dir: Path, stem: PurePosixPath, formats: tuple[str, ...], save_mask: bool = False) -> bool:
     """Every output of this stem exists (the sidecar last of all)."""
-    return all(p.is_file() for p in all_paths(output_paths(out_dir, stem, formats)))
+    return all(p.is_file() for p in all_paths(output_paths(out_dir, stem, formats, save_mask)))
 
 
 def _inside(path: Path, root: Path) -> None:
@@ -157,21 +172,20 @@ def write_outputs(
 
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
-    paths = output_paths(out_dir, stem, options.formats)
+    paths = output_paths(out_dir, stem, options.formats, options.save_mask)
     for p in all_paths(paths):
         _inside(p, out_dir)
 
-    full = result.points
+    full, partial = result.in_frame(options.frame)
+    colors = result.colors
     resample = "none"
     if options.points is not None:
         if options.points > len(full):
             raise ValueError(f"--points {options.points} exceeds the {len(full)} points the model predicts; choose N <= {len(full)}")
-        full = full[resample_indices(full, options.points, options.sampling, options.seed)]
+        keep = resample_indices(result.points, options.points, options.sampling, options.seed)
+        full, colors = full[keep], colors[keep]
         resample = options.sampling
-    partial = result.partial
-    offset = result.camera_offset(prepared.K)
-    if options.frame == "camera":
-        full, partial = full + offset, partial + offset
+    offset = result.center
     depth = result.camera_depth()
 
     written: list[Path] = []
@@ -181,7 +195,7 @@ def write_outputs(
 
     try:
         with durability(options.fsync):
-            _write_files(paths, options, prepared, result, full, partial, depth, _track)
+            _write_files(paths, options, prepared, result, full, colors, partial, depth, _track)
             seconds_write = time.perf_counter() - t0
             sidecar = _sidecar(prepared, result, options, weights, device, paths, out_dir, resample, offset, full, partial, seconds_write, input_label)
             _track(atomic_write_text(paths["sidecar"], json.dumps(sidecar, indent=2, ensure_ascii=False, allow_nan=False) + "\n"))
@@ -195,22 +209,27 @@ def write_outputs(
     return sidecar
 
 
-def _write_files(paths: dict, options: OutputOptions, prepared: Prepared, result: Result, full, partial, depth, track) -> None:
-    """The clouds, the depth PNGs and the preview of one photo; track(path) after each file."""
+def _write_files(paths: dict, options: OutputOptions, prepared: Prepared, result: Result, full, colors, partial, depth, track) -> None:
+    """The clouds, the depth PNGs, the mask and the preview of one photo; track(path) after each file."""
     from pc_from_image.io.clouds import save_cloud
     from pc_from_image.io.depth import save_depth_png, save_depth_preview
+    from pc_from_image.io.images import save_mask_png
     from pc_from_image.io.preview import save_preview
 
     paths["sidecar"].parent.mkdir(parents=True, exist_ok=True)
     for fmt, p in paths["cloud"].items():
-        track(save_cloud(p, full, format=fmt))
+        track(save_cloud(p, full, colors, format=fmt))
     for fmt, p in paths["partial"].items():
         track(save_cloud(p, partial, result.partial_colors, format=fmt))
     track(save_depth_png(paths["depth"], depth, result.mask))
+    photo_depth = result.depth
+    track(save_depth_png(paths["depth_full"], photo_depth, photo_depth > 0))
     track(save_depth_preview(paths["depth_preview"], depth, result.mask))
+    if "mask" in paths:
+        track(save_mask_png(paths["mask"], prepared.photo_mask()))
     inset = prepared.rgb.copy()
     inset[~prepared.mask] = (inset[~prepared.mask] * 0.35).astype(np.uint8)
-    track(save_preview(paths["preview"], full, inset=inset, size=options.preview_size))
+    track(save_preview(paths["preview"], full, colors, inset=inset, size=options.preview_size))
 
 
 def _rel(p: Path, root: Path) -> str:
@@ -219,7 +238,7 @@ def _rel(p: Path, root: Path) -> str:
 
 def _sidecar(prepared, result, options, weights, device, paths, out_dir, resample, offset, full, partial, seconds_write, input_label) -> dict:
     info = prepared.info
-    center_full = result.center.to_image(prepared.K, prepared.K_full)
+    center_full = result.center_params.to_image(prepared.K, prepared.K_full)
     return {
         "format": "pcfi-reconstruction",
         "format_version": SIDECAR_VERSION,
@@ -255,9 +274,9 @@ def _sidecar(prepared, result, options, weights, device, paths, out_dir, resampl
             "input_size": int(prepared.mask.shape[0]),
         },
         "center": {
-            "crop_uv": [result.center.u_c, result.center.v_c],
+            "crop_uv": [result.center_params.u_c, result.center_params.v_c],
             "image_uv": [center_full.u_c, center_full.v_c],
-            "z_c": result.center.z_c,
+            "z_c": result.center_params.z_c,
             "camera_position": [float(v) for v in offset],
             "units": "object radius",
         },
@@ -270,9 +289,16 @@ def _sidecar(prepared, result, options, weights, device, paths, out_dir, resampl
             "seed": options.seed,
             "partial_count": int(len(partial)),
         },
+        "colors": {
+            "rule": "visible points (projecting into the mask, at most depth_tolerance behind the predicted depth there) take "
+            "their crop pixel's colour; hidden points the colour of the nearest partial-cloud point",
+            "depth_tolerance": result.color_rule.depth_tolerance,
+            "visible_points": int(result.visible.sum()),
+        },
         "depth": {
-            "encoding": "z-depth of the crop's pixels in object units (camera z / radius) = z_c + depth_rel; 0 = background",
-            "grid": "the S x S crop (intrinsics.crop)",
+            "encoding": "z-depth in object units (camera z / radius) = z_c + depth_rel; 0 = background",
+            "grid": "depth: the S x S crop (intrinsics.crop); depth_full: the upright photo (intrinsics.image), "
+            "the crop depth resampled bilinearly inside the photo's mask",
         },
         "outputs": {
             key: ({f: _rel(p, out_dir) for f, p in value.items()} if isinstance(value, dict) else _rel(value, out_dir))

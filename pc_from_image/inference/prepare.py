@@ -27,12 +27,12 @@ import numpy as np
 from pc_from_image.geometry.camera import Intrinsics
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN, crop_and_resize, mask_bbox, square_crop_box
 from pc_from_image.geometry.focal import FocalEstimate, resolve_focal
+from pc_from_image.inference.sources import PhotoSource, is_path, mask_from_memory, open_photo
 from pc_from_image.io.images import (
     JPEG_SCALES,
     ImageFileError,
     PhotoInfo,
     Upright,
-    load_upright,
     mask_from_file,
     mask_threshold_rule,
     photo_alpha_mask,
@@ -45,6 +45,18 @@ AUTO = "auto"
 """``prepare(mask=AUTO)``: the alpha channel if the photo has one, else GrabCut (best effort)."""
 
 AUTO_MASK_SIDE = 512  # GrabCut input: the photo decoded so its longer side is at least this
+MASK_SOURCES = ("file", "alpha", "auto", "memory")  # Prepared.mask_source
+BORDER = "border"  # Note.kind: the mask touches the photo's edge
+SMALL = "small"  # Note.kind: the object is under S / 2 pixels across
+
+
+@dataclass(frozen=True)
+class Note:
+    """A remark about one input that does not stop it: kind (BORDER, SMALL: stable, for grouping
+    many photos into one line) and text (for people; the sidecar lists these)."""
+
+    kind: str
+    text: str
 
 
 @dataclass(frozen=True)
@@ -95,8 +107,10 @@ class Prepared:
     image (3, S, S) float32 normalised; mask (S, S) bool; rgb (S, S, 3) uint8 (the crop, for
     colours and previews); K: intrinsics of the S x S crop; K_full: of the full-size upright photo;
     focal: the focal length used and its source; crop_box (x0, y0, size) and mask_bbox
-    (x0, y0, x1, y1) in full-size upright pixels; mask_source "file" | "alpha" | "auto";
-    working_scale: the photo was decoded at 1/working_scale; seconds: time spent here.
+    (x0, y0, x1, y1) in full-size upright pixels; object_mask (y1 - y0, x1 - x0) bool: the mask
+    used, inside mask_bbox (the rest of the photo is background; ``photo_mask()`` is the whole);
+    mask_source one of MASK_SOURCES; working_scale: the photo was decoded at 1/working_scale;
+    seconds: time spent here; notes: remarks (border, small object) that did not stop it.
     """
 
     path: Path
@@ -108,6 +122,7 @@ class Prepared:
     focal: FocalEstimate
     crop_box: tuple[int, int, int]
     mask_bbox: tuple[int, int, int, int]
+    object_mask: np.ndarray
     mask_source: str
     mask_file: Path | None
     mask_rule: str
@@ -115,7 +130,20 @@ class Prepared:
     working_scale: int
     margin: float
     seconds: float = 0.0
-    warnings: list[str] = field(default_factory=list)
+    notes: list[Note] = field(default_factory=list)
+
+    @property
+    def warnings(self) -> list[str]:
+        """The notes' texts (what the sidecar lists)."""
+        return [n.text for n in self.notes]
+
+    def photo_mask(self) -> np.ndarray:
+        """(H, W) bool: the mask that was used, in the full-size upright photo's grid."""
+        width, height = self.info.size
+        out = np.zeros((height, width), dtype=bool)
+        x0, y0, x1, y1 = self.mask_bbox
+        out[y0:y1, x0:x1] = self.object_mask
+        return out
 
 
 def working_scale(info: PhotoInfo, crop_size: int, input_size: int) -> int:
@@ -141,14 +169,15 @@ def _to_grid(bbox: tuple[int, int, int, int], up: Upright) -> tuple[int, int, in
     return int(x0), int(y0), int(x1), int(y1)
 
 
-def _auto_mask(info: PhotoInfo, decoded: Upright | None) -> np.ndarray:
+def _auto_mask(photo: PhotoSource, decoded: Upright | None) -> np.ndarray:
     from pc_from_image.inference.grabcut import grabcut_mask
 
+    info = photo.info
     s = 1
-    if info.format == "JPEG":
+    if info.format == "JPEG" and not photo.in_memory:
         longest = max(info.stored_size)
         s = next(d for d in JPEG_SCALES if longest // d >= AUTO_MASK_SIDE or d == 1)
-    up = decoded if (decoded is not None and s == 1) else load_upright(info, s)
+    up = decoded if (decoded is not None and s == 1) else photo.upright(s)
     return upsample_mask(grabcut_mask(rgb_array(up.image)), up)
 
 
@@ -174,47 +203,56 @@ def _crop_mask(mask: np.ndarray, K_full: Intrinsics, box: tuple[int, int, int], 
 
 
 def prepare(
-    image_path: str | os.PathLike[str],
-    mask: str | os.PathLike[str] | None = None,
+    image: str | os.PathLike[str] | Any,
+    mask: str | os.PathLike[str] | Any | None = None,
     focal: FocalOptions | None = None,
     preprocessing: Preprocessing | None = None,
 ) -> Prepared:
     """Load, orient, mask, crop, resize and normalise one photo (module docstring).
 
-    mask: a mask file; None = the photo's alpha channel; AUTO = the alpha channel if any, else
-    GrabCut. preprocessing: None = S 128 with ImageNet mean / std (the `cpu` preset).
+    image: a file path, a PIL image or an (H, W, 3|4) uint8 array (inference.sources). mask: a
+    mask file, a PIL image or an (H, W) array; None = the photo's alpha channel; AUTO = the alpha
+    channel if any, else GrabCut. preprocessing: what the network expects (Reconstructor
+    .preprocessing); required, because the crop size and normalisation belong to the weights.
     Raises ImageFileError (one line naming the file) for unusable photos and masks; ValueError
-    for bad focal options.
+    for bad focal options, arrays or a missing preprocessing.
     """
     t0 = time.perf_counter()
     focal = focal or FocalOptions()
     if preprocessing is None:
-        from pc_from_image.config import get_preset
-
-        preprocessing = Preprocessing.from_checkpoint(get_preset("cpu").preprocessing())
-    path = Path(image_path)
-    info = probe_photo(path)
+        raise ValueError(
+            "prepare() needs the network's preprocessing (input size, mean, std): pass "
+            "Reconstructor.preprocessing, or Preprocessing.from_checkpoint(checkpoint['preprocessing'])"
+        )
+    photo = open_photo(image)
+    info = photo.info
+    path = info.path
     width, height = info.size
     estimate = focal.resolve(width, height, info.exif)
     K_full = Intrinsics.from_focal(estimate.focal_px, width, height)
 
     decoded: Upright | None = None
     mask_file: Path | None = None
-    if mask is not None and str(mask) != AUTO:
+    if mask is not None and is_path(mask) and str(mask) != AUTO:
         mask_file = Path(mask)
         full_mask = mask_from_file(mask_file, info)
         source, rule = "file", mask_threshold_rule(probe_photo(mask_file))
         where = mask_file
+    elif mask is not None and not is_path(mask):
+        full_mask, rule, where = mask_from_memory(mask, info.size)
+        source = "memory"
     else:
         alpha = None
         if info.may_have_alpha:
-            decoded = load_upright(info, 1)
+            decoded = photo.upright(1)
             alpha = photo_alpha_mask(decoded.image)
         if alpha is not None:
             full_mask, source, rule = alpha, "alpha", "alpha > 127"
         elif mask is not None:
-            full_mask, source, rule = _auto_mask(info, decoded), "auto", "GrabCut from a centred rectangle"
+            full_mask, source, rule = _auto_mask(photo, decoded), "auto", "GrabCut from a centred rectangle"
         else:
+            if photo.in_memory:
+                raise ImageFileError(path, "no mask: the image has no alpha channel", "pass mask= a mask file, PIL image or (H, W) array, or mask='auto'")
             raise ImageFileError(
                 path,
                 "no mask: no mask file was found and the image has no alpha channel",
@@ -237,8 +275,8 @@ def prepare(
     S = preprocessing.input_size
     bbox = mask_bbox(full_mask)
     full_box = square_crop_box(bbox, width, height, preprocessing.margin)
-    scale = working_scale(info, full_box[2], S)
-    up = decoded if (decoded is not None and scale == 1) else load_upright(info, scale)
+    scale = 1 if photo.in_memory else working_scale(info, full_box[2], S)
+    up = decoded if (decoded is not None and scale == 1) else photo.upright(scale)
     decoded = None
     K_work = up.intrinsics(K_full)
     box = square_crop_box(_to_grid(bbox, up), up.image.size[0], up.image.size[1], preprocessing.margin)
@@ -256,11 +294,12 @@ def prepare(
     std = np.asarray(preprocessing.std, dtype=np.float32).reshape(3, 1, 1)
     image = (rgb.transpose(2, 0, 1).astype(np.float32) / np.float32(255.0) - mean) / std
 
-    warnings = []
-    if bbox[0] == 0 or bbox[1] == 0 or bbox[2] == width or bbox[3] == height:
-        warnings.append("the object touches the image border (it may be cut off); the crop is padded with black")
-    if max(bbox[2] - bbox[0], bbox[3] - bbox[1]) < S // 2:
-        warnings.append(f"the object is only {max(bbox[2] - bbox[0], bbox[3] - bbox[1])} px across; the crop is enlarged to {S} px")
+    notes = []
+    if touches_border(bbox, width, height):
+        notes.append(Note(BORDER, "the object touches the image border (it may be cut off); the crop is padded with black"))
+    across = max(bbox[2] - bbox[0], bbox[3] - bbox[1])
+    if across < S // 2:
+        notes.append(Note(SMALL, f"the object is only {across} px across; the crop is enlarged to {S} px"))
     return Prepared(
         path=path,
         image=np.ascontiguousarray(image),
@@ -271,6 +310,7 @@ def prepare(
         focal=estimate,
         crop_box=tuple(int(v) for v in crop_box),
         mask_bbox=tuple(int(v) for v in bbox),
+        object_mask=np.ascontiguousarray(full_mask[bbox[1] : bbox[3], bbox[0] : bbox[2]]),
         mask_source=source,
         mask_file=mask_file,
         mask_rule=rule,
@@ -278,5 +318,12 @@ def prepare(
         working_scale=scale,
         margin=preprocessing.margin,
         seconds=time.perf_counter() - t0,
-        warnings=warnings,
+        notes=notes,
     )
+
+
+def touches_border(bbox: tuple[int, int, int, int], width: int, height: int) -> bool:
+    """Whether a mask bbox (x0, y0, x1, y1, ends exclusive) has an object pixel in the photo's
+    first / last row or column (a mask one pixel inside the edge does not touch it)."""
+    x0, y0, x1, y1 = bbox
+    return x0 <= 0 or y0 <= 0 or x1 >= width or y1 >= height

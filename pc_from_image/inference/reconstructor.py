@@ -1,11 +1,17 @@
-"""The trained network as a reusable object: load a checkpoint once, reconstruct batches of photos.
+"""The trained network as a reusable object: load a checkpoint once, reconstruct photos.
 
-    rec = Reconstructor("weights/pcfi-cpu-synth13.pt")          # device "auto": CUDA if present
-    prepared = [prepare(p, mask, preprocessing=rec.preprocessing) for p, mask in pairs]
-    results = rec.reconstruct(prepared)                           # batches of rec.batch_size
+    import pc_from_image as pcfi
+    model = pcfi.load()                                   # shipped weights, CUDA if present
+    result = model.reconstruct("chair.jpg", "chair_mask.png")
+    result.points, result.colors                          # (N, 3) float64, (N, 3) uint8
+    result.save("chair.ply")                              # format by suffix
+
+``reconstruct`` also takes a PIL image or an (H, W, 3) uint8 array, with a mask file, PIL image,
+array, None (the alpha channel) or "auto". ``run(prepared)`` is the one core path: the batched
+forward pass, the colours and the results; ``reconstruct`` and `pcfi reconstruct` both call it.
 
 The checkpoint's own config rebuilds the network and its preprocessing (input size, mean,
-std); it is read with torch.load(weights_only=True) by training.checkpoint (data, never code).
+std); it is read with torch.load(weights_only=True) by models.build (data, never code).
 """
 
 from __future__ import annotations
@@ -13,43 +19,18 @@ from __future__ import annotations
 import hashlib
 import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from pc_from_image.geometry.camera import CenterParams, Intrinsics
-from pc_from_image.inference.prepare import Preprocessing, Prepared
+from pc_from_image.geometry.camera import CenterParams
+from pc_from_image.inference.colors import ColorRule, point_colors
+from pc_from_image.inference.prepare import FocalOptions, Preprocessing, Prepared, prepare
+from pc_from_image.inference.result import Result
 
 DEVICES = ("auto", "cpu", "cuda")
-
-
-@dataclass
-class Result:
-    """The network's output for one Prepared photo, in the view object frame (object units).
-
-    points (N, 3) float64 completed cloud; partial (P, 3) float64 back-projected visible surface
-    (one point per mask pixel of the S x S crop, row-major); partial_colors (P, 3) uint8 (the crop's
-    pixels); depth_rel (S, S) float32 depth relative to the centre, 0 outside the mask; mask (S, S)
-    bool; center (u_c, v_c, z_c): projected centre in crop pixels and its depth in object units;
-    seconds: this photo's share of its batch's inference time.
-    """
-
-    points: np.ndarray
-    partial: np.ndarray
-    partial_colors: np.ndarray
-    depth_rel: np.ndarray
-    mask: np.ndarray
-    center: CenterParams
-    seconds: float
-
-    def camera_depth(self) -> np.ndarray:
-        """(S, S) float64 z-depth in object units (camera z / radius) = z_c + depth_rel; 0 outside the mask."""
-        return np.where(self.mask, self.center.z_c + self.depth_rel.astype(np.float64), 0.0)
-
-    def camera_offset(self, K: Intrinsics) -> np.ndarray:
-        """(3,) the object centre in the photo's camera frame (object units), for the crop K used."""
-        return self.center.camera_position(K)
+__all__ = ["DEVICES", "Reconstructor", "Result", "file_sha256", "resolve_device"]
 
 
 def resolve_device(device: str) -> str:
@@ -77,19 +58,31 @@ def file_sha256(path: str | os.PathLike[str]) -> str:
 class Reconstructor:
     """A depth-intermediation checkpoint loaded once (module docstring).
 
-    weights: checkpoint path (a "pipeline" checkpoint of `pcfi train`). device: "auto", "cpu"
-    or "cuda". batch_size: photos per forward pass. Raises training.checkpoint.CheckpointError
-    (one line naming the file) for missing, truncated, foreign or mismatched checkpoints, and
-    ValueError for an unusable device.
+    weights: checkpoint path (a "pipeline" checkpoint of `pcfi train` / `finetune` / `export`);
+    None = inference.weights.default_weights() ($PCFI_WEIGHTS, else the shipped file). device:
+    "auto", "cpu" or "cuda". batch_size: photos per forward pass. colors: the colouring rule.
+    Raises models.build.CheckpointError (one line naming the file) for missing, truncated,
+    foreign or mismatched checkpoints, and ValueError for an unusable device.
     """
 
-    def __init__(self, weights: str | os.PathLike[str], device: str = "auto", batch_size: int = 16) -> None:
-        from pc_from_image.training.checkpoint import CheckpointError, load_model
+    def __init__(
+        self,
+        weights: str | os.PathLike[str] | None = None,
+        device: str = "auto",
+        batch_size: int = 16,
+        colors: ColorRule = ColorRule(),
+    ) -> None:
+        from pc_from_image.models.build import CheckpointError, load_model, preset_of
 
         if isinstance(batch_size, bool) or int(batch_size) != batch_size or batch_size < 1:
             raise ValueError(f"batch_size must be an integer >= 1, got {batch_size!r}")
+        if weights is None:
+            from pc_from_image.inference.weights import require_default_weights
+
+            weights = require_default_weights()
         self.device = resolve_device(device)
         self.weights = Path(weights)
+        self.color_rule = colors
         model, ckpt = load_model(self.weights, self.device)
         if ckpt["model_kind"] != "pipeline":
             raise CheckpointError(
@@ -109,19 +102,43 @@ class Reconstructor:
         self.preprocessing = Preprocessing.from_checkpoint(stored)
         self.batch_size = int(batch_size)
         self.num_points = int(self.config.completion.num_points)
-        train = ckpt["config"].get("train", {}) if isinstance(ckpt["config"].get("train"), dict) else {}
         self.info = {
             "file": str(self.weights.resolve()),
             "sha256": file_sha256(self.weights),
             "stage": ckpt["stage"],
             "step": int(ckpt["step"]),
-            "preset": train.get("preset"),
+            "preset": preset_of(ckpt),
             "package_version": ckpt.get("package_version"),
             "input_size": self.preprocessing.input_size,
             "num_points": self.num_points,
         }
 
-    def reconstruct(self, items: list[Prepared]) -> list[Result]:
+    def describe(self) -> str:
+        """One line for people: file, stage, step, preset (or custom) and the device."""
+        preset = self.info["preset"] or "custom config"
+        return f"{self.info['file']} (stage {self.info['stage']}, step {self.info['step']}, preset {preset}; device {self.device})"
+
+    def prepare(self, image: Any, mask: Any = None, focal: FocalOptions | None = None) -> Prepared:
+        """inference.prepare.prepare with this network's preprocessing."""
+        return prepare(image, mask, focal, self.preprocessing)
+
+    def reconstruct(self, image: Any, mask: Any = None, focal_px: float | None = None, focal: FocalOptions | None = None) -> Any:
+        """One photo -> its Result.
+
+        image: a file path, a PIL image or an (H, W, 3|4) uint8 array. mask: a mask file, a PIL
+        image, an (H, W) array, None (the photo's alpha channel) or "auto" (alpha, else GrabCut).
+        focal_px: focal length in pixels of the upright photo (else EXIF, else the default rule);
+        focal: the other focal options (mm + sensor, field of view) instead.
+        A list of Prepared (what prepare() returns) gives a list of Results (the batch form).
+        """
+        if isinstance(image, list):
+            return self.run(image)
+        if focal is not None and focal_px is not None:
+            raise ValueError("give focal_px or focal=FocalOptions(...), not both")
+        options = focal if focal is not None else FocalOptions(focal_px=focal_px)
+        return self.run([self.prepare(image, mask, options.validate())])[0]
+
+    def run(self, items: list[Prepared]) -> list[Result]:
         """One Result per Prepared, in order; batches of self.batch_size under torch.inference_mode."""
         S = self.preprocessing.input_size
         for item in items:
@@ -146,19 +163,17 @@ class Reconstructor:
             valid = out["partial_valid"].cpu().numpy()
             depth = out["depth_rel"][:, 0].float().cpu().numpy()
             center = out["center"].double().cpu().numpy()
-        share = (time.perf_counter() - t0) / len(items)
         results = []
         for i, item in enumerate(items):
             v = valid[i]
-            results.append(
-                Result(
-                    points=points[i],
-                    partial=partial[i][v],
-                    partial_colors=item.rgb.reshape(-1, 3)[v],
-                    depth_rel=np.where(item.mask, depth[i], 0.0).astype(np.float32),
-                    mask=item.mask.copy(),
-                    center=CenterParams(*(float(c) for c in center[i])),
-                    seconds=share,
-                )
-            )
+            center_params = CenterParams(*(float(c) for c in center[i]))
+            depth_rel = np.where(item.mask, depth[i], 0.0).astype(np.float32)
+            part, part_colors = partial[i][v], item.rgb.reshape(-1, 3)[v]
+            offset = center_params.camera_position(item.K)
+            camera_depth = np.where(item.mask, center_params.z_c + depth_rel.astype(np.float64), 0.0)
+            colors, visible = point_colors(points[i] + offset, item.K, item.rgb, item.mask, camera_depth, part + offset, part_colors, self.color_rule)
+            results.append(Result(points[i], colors, visible, part, part_colors, depth_rel, item.mask.copy(), center_params, item, self.color_rule))
+        share = (time.perf_counter() - t0) / len(items)
+        for r in results:
+            r.seconds = share
         return results

@@ -1,6 +1,6 @@
-"""Point-cloud files: PLY (binary or ASCII), OBJ (vertices only) and NPZ.
+"""Point-cloud files: PLY (binary or ASCII), OBJ (vertices only), NPZ and GLB.
 
-PLY and OBJ are written and read by trimesh; NPZ by numpy. What each format keeps:
+PLY, OBJ and GLB are written and read by trimesh; NPZ by numpy. What each format keeps:
 
 - PLY: coordinates as float32 (trimesh's PLY writer; ASCII PLY prints them with 8
   decimals), optional uint8 RGBA colours.
@@ -8,6 +8,10 @@ PLY and OBJ are written and read by trimesh; NPZ by numpy. What each format keep
 - NPZ: ``points`` (N, 3) float64, lossless; optional ``colors`` (N, 3|4) uint8.
   On load, ``points`` is read, else ``vertices`` (trimesh's attribute name), else the
   only array in the archive.
+- GLB (binary glTF 2.0): one POINTS primitive, float32 positions, uint8 COLOR_0. glTF fixes
+  its axes (+Y up, the asset's front towards +Z), so a GLB stores (x, -y, -z) of our camera
+  axes (x right, y down, z forward): a viewer then shows the object upright with the
+  photographed side towards its default camera. Loading a .glb / .gltf turns it back.
 
 Every write is atomic (see ``pc_from_image.io.atomic``). Every load problem raises
 ``CloudFileError`` with a one-line ``<file>: <reason>; <fix>`` message. A mesh file (one
@@ -25,14 +29,17 @@ import numpy as np
 from pc_from_image.io.atomic import atomic_path, atomic_write_bytes
 from pc_from_image.io.errors import CloudFileError
 
-CLOUD_FORMATS: tuple[str, ...] = ("ply", "ply-ascii", "obj", "npz")
+CLOUD_FORMATS: tuple[str, ...] = ("ply", "ply-ascii", "obj", "npz", "glb")
 """Names accepted by ``save_cloud(format=...)``."""
 
-_FORMAT_SUFFIX = {"ply": ".ply", "ply-ascii": ".ply", "obj": ".obj", "npz": ".npz"}
-_SUFFIX_FORMAT = {".ply": "ply", ".obj": "obj", ".npz": "npz"}
+_FORMAT_SUFFIX = {"ply": ".ply", "ply-ascii": ".ply", "obj": ".obj", "npz": ".npz", "glb": ".glb"}
+_SUFFIX_FORMAT = {".ply": "ply", ".obj": "obj", ".npz": "npz", ".glb": "glb"}
+GLTF_SUFFIXES = (".glb", ".gltf")
+GLTF_FROM_CAMERA = np.diag([1.0, -1.0, -1.0])
+"""Camera axes -> glTF axes (and back: it is its own inverse); a 180 degree turn about x."""
 NPZ_POINTS_KEY = "points"
 NPZ_COLORS_KEY = "colors"
-_FIX_REEXPORT = "save the points as .ply, .obj or .npz (key 'points', shape (N, 3))"
+_FIX_REEXPORT = "save the points as .ply, .obj, .npz (key 'points', shape (N, 3)) or .glb"
 
 
 def cloud_format(path: str | os.PathLike[str], format: str | None = None) -> str:
@@ -42,7 +49,7 @@ def cloud_format(path: str | os.PathLike[str], format: str | None = None) -> str
         if suffix not in _SUFFIX_FORMAT:
             raise ValueError(
                 f"cannot infer a point-cloud format from suffix {suffix!r} of {path}; "
-                f"use .ply, .obj or .npz or pass format= one of {CLOUD_FORMATS}"
+                f"use .ply, .obj, .npz or .glb or pass format= one of {CLOUD_FORMATS}"
             )
         return _SUFFIX_FORMAT[suffix]
     if format not in CLOUD_FORMATS:
@@ -93,6 +100,7 @@ def save_cloud(
 
     points: (N, 3) finite, N >= 1. colors: None or (N, 3|4), uint8 0..255 or float in [0, 1].
     format: one of CLOUD_FORMATS; None infers it from the suffix (.ply -> binary PLY).
+    GLB is written in glTF's axes (module docstring).
     Raises ValueError on bad arrays, an unknown format or a suffix that does not match it.
     """
     fmt = cloud_format(path, format)
@@ -108,6 +116,9 @@ def save_cloud(
 
     import trimesh
 
+    if fmt == "glb":
+        data = trimesh.Scene(trimesh.PointCloud(pts @ GLTF_FROM_CAMERA.T, colors=cols)).export(file_type="glb")
+        return atomic_write_bytes(path, data)
     cloud = trimesh.PointCloud(pts, colors=cols)
     if fmt == "obj":
         data = cloud.export(file_type="obj", include_color=cols is not None)
@@ -120,23 +131,37 @@ def load_cloud(path: str | os.PathLike[str], *, mesh_vertices: bool = False) -> 
     """Read a point cloud file -> points (N, 3) float64, N >= 1, all finite.
 
     Formats: .npz via numpy (key 'points', else 'vertices', else a single array); anything
-    else through ``trimesh.load`` (PLY ASCII/binary, OBJ, and the other formats trimesh reads).
+    else through ``trimesh.load`` (PLY ASCII/binary, OBJ, GLB, and the other formats trimesh
+    reads); .glb / .gltf are turned from glTF's axes into ours (module docstring).
     mesh_vertices: accept a mesh file and return its vertices (default: refuse it).
     Raises CloudFileError (a ValueError) with a one-line '<file>: <reason>; <fix>' message.
     """
+    return load_colored_cloud(path, mesh_vertices=mesh_vertices)[0]
+
+
+def load_colored_cloud(path: str | os.PathLike[str], *, mesh_vertices: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """load_cloud's points and their colours: (N, 3) float64, (N, 3) uint8 RGB or None when the
+    file has none (or only some of its parts have colours)."""
     p = Path(path)
     if not p.exists():
         raise CloudFileError(p, "no such file", "check the path")
     if p.is_dir():
-        raise CloudFileError(p, "is a directory, not a point-cloud file", "give the path of a .ply, .obj or .npz file")
+        raise CloudFileError(p, "is a directory, not a point-cloud file", "give the path of a .ply, .obj, .npz or .glb file")
     if p.suffix.lower() == ".npz":
-        pts = _load_npz_points(p)
+        pts, colors = _load_npz_points(p)
     else:
-        pts = _load_trimesh_points(p, mesh_vertices)
-    return _checked_loaded(p, pts)
+        pts, colors = _load_trimesh_points(p, mesh_vertices)
+    pts = _checked_loaded(p, pts)
+    if colors is not None:
+        colors = np.asarray(colors)
+        if colors.ndim != 2 or len(colors) != len(pts) or colors.shape[1] not in (3, 4):
+            colors = None  # colours that do not match the points one to one are dropped, not guessed
+        else:
+            colors = np.ascontiguousarray(colors[:, :3].astype(np.uint8))
+    return pts, colors
 
 
-def _load_npz_points(p: Path) -> np.ndarray:
+def _load_npz_points(p: Path) -> tuple[np.ndarray, np.ndarray | None]:
     try:
         with np.load(p, allow_pickle=False) as archive:
             keys = list(archive.files)
@@ -152,14 +177,15 @@ def _load_npz_points(p: Path) -> np.ndarray:
                     f"NPZ has no '{NPZ_POINTS_KEY}' array (found {keys or 'no arrays'})",
                     f"store the (N, 3) points under the key '{NPZ_POINTS_KEY}'",
                 )
-            return archive[key]
+            colors = archive[NPZ_COLORS_KEY] if NPZ_COLORS_KEY in keys and key == NPZ_POINTS_KEY else None
+            return archive[key], colors
     except CloudFileError:
         raise
     except Exception as exc:  # numpy raises several unrelated types for corrupt archives
         raise CloudFileError(p, f"cannot be read as NPZ ({type(exc).__name__}: {exc})", _FIX_REEXPORT) from exc
 
 
-def _load_trimesh_points(p: Path, mesh_vertices: bool) -> np.ndarray:
+def _load_trimesh_points(p: Path, mesh_vertices: bool) -> tuple[np.ndarray, np.ndarray | None]:
     import trimesh
 
     try:
@@ -173,7 +199,7 @@ def _load_trimesh_points(p: Path, mesh_vertices: bool) -> np.ndarray:
     geometries = loaded.dump() if isinstance(loaded, trimesh.Scene) else [loaded]
     if not geometries:
         raise CloudFileError(p, "contains no points", "write at least one point to the file")
-    parts = []
+    parts, colors = [], []
     for geom in geometries:
         faces = getattr(geom, "faces", None)
         if faces is not None and len(faces) > 0 and not mesh_vertices:
@@ -185,7 +211,29 @@ def _load_trimesh_points(p: Path, mesh_vertices: bool) -> np.ndarray:
         if not isinstance(geom, (trimesh.PointCloud, trimesh.Trimesh)):
             raise CloudFileError(p, f"holds a {type(geom).__name__}, not a point cloud", _FIX_REEXPORT)
         parts.append(np.asarray(geom.vertices, dtype=np.float64))
-    return np.concatenate(parts, axis=0)
+        colors.append(_vertex_colors(geom))
+    points = np.concatenate(parts, axis=0)
+    if p.suffix.lower() in GLTF_SUFFIXES:
+        points = points @ GLTF_FROM_CAMERA.T
+    if any(c is None for c in colors):
+        return points, None
+    return points, np.concatenate(colors, axis=0)
+
+
+def _vertex_colors(geom) -> np.ndarray | None:
+    """(V, 4) uint8 per-vertex colours of a trimesh geometry, None when it has none."""
+    import trimesh
+
+    if isinstance(geom, trimesh.PointCloud):
+        cols = np.asarray(geom.colors)
+    else:
+        visual = getattr(geom, "visual", None)
+        if getattr(visual, "kind", None) != "vertex":
+            return None
+        cols = np.asarray(visual.vertex_colors)
+    if cols.ndim != 2 or len(cols) != len(geom.vertices):
+        return None
+    return cols
 
 
 def _checked_loaded(p: Path, pts: np.ndarray) -> np.ndarray:

@@ -281,3 +281,21 @@ def upsample_mask(mask: np.ndarray, upright: Upright) -> np.ndarray:
     x0, y0 = upright.origin
     out[y0 : y0 + h * s, x0 : x0 + w * s] = np.repeat(np.repeat(mask.astype(bool), s, axis=0), s, axis=1)
     return out
+
+
+def save_mask_png(path: str | os.PathLike[str], mask: np.ndarray) -> Path:
+    """Write a (H, W) bool mask as an 8-bit grey PNG (object 255, background 0), atomically.
+
+    Read back by ``mask_from_file`` (grey > 0) to exactly the same mask."""
+    from PIL import Image
+
+    from pc_from_image.io.atomic import atomic_path
+
+    values = np.asarray(mask)
+    if values.ndim != 2 or values.dtype != np.bool_:
+        raise ValueError(f"mask must be a (H, W) bool array, got shape {values.shape}, dtype {values.dtype}")
+    if Path(path).suffix.lower() != ".png":
+        raise ValueError(f"masks are written as PNG; {path} should end in .png")
+    with atomic_path(path) as tmp:
+        Image.fromarray(values.astype(np.uint8) * 255, mode="L").save(tmp, format="PNG")
+    return Path(path)

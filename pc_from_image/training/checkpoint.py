@@ -9,7 +9,8 @@ A checkpoint is one dict of plain values and tensors (docs/training.md):
     model (state dict), optimizer (state dict), scaler (GradScaler state or None),
     step, rng {torch, numpy, python, cuda}, metrics {train, val, best_score, best_step}
 
-Every failure to use a file is a ``CheckpointError`` whose message names the file.
+Every failure to use a file is a ``CheckpointError`` whose message names the file. Reading and
+rebuilding (``load_checkpoint``, ``build_model``, ``load_model``) live in ``models.build``.
 """
 
 from __future__ import annotations
@@ -24,12 +25,23 @@ from torch import nn
 from pc_from_image import __version__
 from pc_from_image.config import ModelConfig
 from pc_from_image.io.atomic import atomic_path
-from pc_from_image.io.errors import InputFileError
 
-FORMAT = "pcfi-checkpoint"
-FORMAT_VERSION = 1
-MODEL_KINDS = ("pipeline", "psgn")
-_REQUIRED = ("format_version", "model_kind", "stage", "config", "preprocessing", "model", "step")
+# Reading and rebuilding live in models.build (inference must not import training); these names
+# stay importable from here for the training code and its callers.
+from pc_from_image.models.build import (  # noqa: F401
+    FORMAT,
+    FORMAT_VERSION,
+    MODEL_KINDS,
+    REQUIRED_KEYS,
+    CheckpointError,
+    build_model,
+    load_checkpoint,
+    load_model,
+    load_state,
+    model_config_of,
+)
+
+_REQUIRED = REQUIRED_KEYS
 
 # Which model-config sections decide the weights of each top-level sub-network: a sub-network of
 # a checkpoint can start another run when its sections are equal (stages chain via init_from).
@@ -37,27 +49,6 @@ COMPONENTS: dict[str, dict[str, tuple[str, ...]]] = {
     "pipeline": {"depth_net": ("depth",), "completion": ("completion_kind", "completion", "pcn")},
     "psgn": {"": ("depth", "psgn")},
 }
-
-
-class CheckpointError(InputFileError):
-    """A checkpoint that is missing, truncated, not ours, or made for another model config."""
-
-
-def _fail(path: str | os.PathLike[str], reason: str, fix: str) -> CheckpointError:
-    return CheckpointError(path, reason, fix)
-
-
-def build_model(kind: str, model_cfg: ModelConfig) -> nn.Module:
-    """The network a checkpoint of ``kind`` holds, freshly initialised from ``model_cfg``."""
-    if kind == "pipeline":
-        from pc_from_image.models.pipeline import DepthIntermediationNet
-
-        return DepthIntermediationNet(model_cfg)
-    if kind == "psgn":
-        from pc_from_image.models.baselines.psgn import PSGN
-
-        return PSGN(model_cfg)
-    raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
 
 
 def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
@@ -71,46 +62,6 @@ def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Pa
     with atomic_path(path) as tmp:
         torch.save(data, tmp)
     return path
-
-
-def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.device = "cpu") -> dict[str, Any]:
-    """Read and check a checkpoint; tensors go to ``map_location``. Raises CheckpointError."""
-    path = Path(path)
-    if not path.is_file():
-        raise _fail(path, "no such checkpoint file", "check the path (a run folder holds last.pt and best.pt)")
-    try:
-        ckpt = torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - torch raises many types for a bad zip / pickle
-        raise _fail(
-            path,
-            f"not a readable checkpoint (truncated or corrupt: {type(exc).__name__}: {exc})",
-            "use another checkpoint, e.g. best.pt instead of last.pt, or retrain",
-        ) from None
-    if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise _fail(path, f"not a {FORMAT} file", "give a checkpoint written by `pcfi train`")
-    missing = [k for k in _REQUIRED if k not in ckpt]
-    if missing:
-        raise _fail(path, f"checkpoint lacks {missing}", "the file is damaged or from another tool; retrain")
-    if ckpt["format_version"] != FORMAT_VERSION:
-        raise _fail(
-            path,
-            f"checkpoint format v{ckpt['format_version']} is not v{FORMAT_VERSION}",
-            f"use pcfi {ckpt.get('package_version', '?')} or retrain with this version",
-        )
-    if ckpt["model_kind"] not in MODEL_KINDS:
-        raise _fail(path, f"unknown model kind {ckpt['model_kind']!r}", f"expected one of {MODEL_KINDS}")
-    cfg = ckpt["config"]
-    if not isinstance(cfg, dict) or not isinstance(cfg.get("model"), dict):
-        raise _fail(path, "checkpoint has no model config", "the file is damaged; retrain")
-    return ckpt
-
-
-def model_config_of(ckpt: dict[str, Any], path: str | os.PathLike[str]) -> ModelConfig:
-    """The ModelConfig stored in a loaded checkpoint (CheckpointError if this version cannot read it)."""
-    try:
-        return ModelConfig.from_dict(ckpt["config"]["model"])
-    except ValueError as exc:
-        raise _fail(path, f"stored model config is not readable by this version ({exc})", "retrain with this version") from None
 
 
 def config_differences(a: Any, b: Any, prefix: str = "") -> list[str]:
@@ -147,31 +98,12 @@ def check_model_config(ckpt: dict[str, Any], model_cfg: ModelConfig, path: str |
     if diff:
         shown = ", ".join(diff[:6]) + (f", ... ({len(diff)} in all)" if len(diff) > 6 else "")
         preset = ckpt["config"].get("train", {}).get("preset", "?")
-        raise _fail(
+        raise CheckpointError(
             path,
             f"checkpoint (preset {preset!r}) was made for another model config than {what}: "
             f"differs in {shown} (checkpoint vs wanted)",
             "use the same --preset/--set options as the run that wrote it, or another checkpoint",
         )
-
-
-def load_state(model: nn.Module, state: dict[str, torch.Tensor], path: str | os.PathLike[str]) -> None:
-    """model.load_state_dict(state, strict=True), with a CheckpointError naming the file on mismatch."""
-    try:
-        model.load_state_dict(state, strict=True)
-    except RuntimeError as exc:
-        first = str(exc).strip().splitlines()
-        detail = " ".join(line.strip() for line in first[:3])
-        raise _fail(path, f"weights do not fit the network ({detail})", "the checkpoint is from another model version; retrain") from None
-
-
-def load_model(path: str | os.PathLike[str], device: str | torch.device = "cpu") -> tuple[nn.Module, dict[str, Any]]:
-    """(network in eval mode on ``device``, the checkpoint dict) rebuilt from the stored config."""
-    ckpt = load_checkpoint(path, map_location="cpu")
-    model_cfg = model_config_of(ckpt, path)
-    model = build_model(ckpt["model_kind"], model_cfg)
-    load_state(model, ckpt["model"], path)
-    return model.to(device).eval(), ckpt
 
 
 def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig) -> tuple[list[str], dict[str, list[str]]]:
@@ -208,5 +140,5 @@ def load_components(model: nn.Module, ckpt: dict[str, Any], components: list[str
     shape = sorted(k for k in state if k in own and own[k].shape != state[k].shape)
     if missing or extra or shape:
         detail = f"missing {missing[:3]}, unexpected {extra[:3]}, wrong shape {shape[:3]}"
-        raise _fail(path, f"weights of {components} do not fit the network ({detail})", "retrain the earlier stage with this version")
+        raise CheckpointError(path, f"weights of {components} do not fit the network ({detail})", "retrain the earlier stage with this version")
     model.load_state_dict(state, strict=False)

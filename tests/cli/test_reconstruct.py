@@ -75,7 +75,7 @@ def test_batch_reports_each_bad_file_and_finishes_the_rest(tmp_path, weights):
     for start in expected.values():
         assert sum(e.startswith(start) for e in errors) == 1, (start, errors)
     files = _outputs(out)
-    kinds = (".ply", ".partial.ply", ".depth.png", ".depth_preview.png", ".preview.png", ".json")
+    kinds = (".ply", ".partial.ply", ".depth.png", ".depth_full.png", ".depth_preview.png", ".preview.png", ".json")
     assert files == sorted([f"good{k}" for k in kinds] + [f"sub dir/Stühle ünd{k}" for k in kinds])
     side = json.loads((out / "sub dir" / "Stühle ünd.json").read_text())
     assert side["input"]["image"] == str(photos / "sub dir" / "Stühle ünd.jpg")
@@ -92,7 +92,7 @@ def test_hostile_names_stay_inside_out(tmp_path, weights):
     res = _run(photos, weird, "--out", out, "--weights", weights)
     assert res.exit_code == 0, res.output
     files = [p for p in out.rglob("*") if p.is_file()]
-    assert len(files) == 5 * 6
+    assert len(files) == 5 * 7
     for p in files:
         assert p.resolve().is_relative_to(out.resolve())
         assert not p.name.startswith(".") and "\n" not in p.name and "*" not in p.name
@@ -205,7 +205,7 @@ def test_mask_sources_through_the_cli(tmp_path, weights):
     [
         (["--focal-mm", "8"], "error: focal_mm and sensor_mm must be given together"),
         (["--focal-px", "-3"], "error: focal_px must be finite and > 0"),
-        (["--format", "ply,xyz"], "error: formats must be distinct names from"),
+        (["--format", "ply,xyz"], "error: --format: unknown format 'xyz'; formats: ply, obj, npz, glb"),
         (["--frame", "world"], "error: frame must be one of"),
         (["--points", "0"], "error: points must be a positive integer"),
         (["--points", str(TINY_N + 1)], f"error: --points {TINY_N + 1} exceeds the {TINY_N} points"),

@@ -111,7 +111,7 @@ def test_write_outputs_files_and_sidecar(tmp_path, one):
     np.testing.assert_allclose(load_cloud(paths["partial"]["npz"]), res.partial)
     depth, valid = load_depth_png(paths["depth"])
     np.testing.assert_array_equal(valid, prep.mask)
-    np.testing.assert_allclose(depth[valid], res.center.z_c + res.depth_rel[prep.mask], atol=1e-4)
+    np.testing.assert_allclose(depth[valid], res.center_params.z_c + res.depth_rel[prep.mask], atol=1e-4)
     on_disk = json.loads(paths["sidecar"].read_text())
     assert on_disk == side
     assert side["intrinsics"]["focal_source"] == "default" and side["intrinsics"]["crop"] == prep.K.to_dict()
@@ -129,7 +129,7 @@ def test_camera_frame_is_the_object_frame_moved_by_the_centre(tmp_path, one):
     obj = write_outputs(tmp_path / "o", PurePosixPath("c"), prep, res, OutputOptions(formats=("npz",)), rec.info, "cpu")
     cam = write_outputs(tmp_path / "c", PurePosixPath("c"), prep, res, OutputOptions(formats=("npz",), frame="camera"), rec.info, "cpu")
     offset = np.array(cam["center"]["camera_position"])
-    assert offset[2] == pytest.approx(res.center.z_c) and obj["frame"] == "object" and cam["frame"] == "camera"
+    assert offset[2] == pytest.approx(res.center_params.z_c) and obj["frame"] == "object" and cam["frame"] == "camera"
     np.testing.assert_allclose(load_cloud(tmp_path / "c" / "c.npz"), load_cloud(tmp_path / "o" / "c.npz") + offset, atol=1e-12)
     np.testing.assert_allclose(load_cloud(tmp_path / "c" / "c.partial.npz")[:, 2], res.camera_depth()[prep.mask], rtol=1e-6)
     assert "scale" in cam["frame_description"]
