@@ -16,8 +16,8 @@ Layout of one split folder (V cached views, k^3 grid cells, P Chamfer points):
     meta.json    what was cached from which data set, and how many views are done (resume)
 
 float16 keeps ~3 significant digits: 1e-3 object units at most here, 1/60 of a cell at k = 32.
-The targets use all stored surface samples (``target_points``), denser than the 2 048 a
-training step reads: a cell "holds surface" exactly when a dense sample falls in it.
+The targets use ``TARGET_POINTS`` stored surface samples, denser than the 2 048 a training step
+reads: about 4 per surface cell of a 32^3 grid, so a cell "holds surface" when it does.
 """
 
 from __future__ import annotations
@@ -36,6 +36,7 @@ from pc_from_image.encoding.bps import bps_encode
 from pc_from_image.geometry.projection import backproject_object
 
 _ARRAYS = ("encoding", "delta", "points")
+TARGET_POINTS = 4096  # GT samples the grid targets come from (at most the data set's stored count)
 META = "meta.json"
 
 

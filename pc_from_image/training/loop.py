@@ -374,7 +374,7 @@ class _Run:
         for split, per_object in (("train", cfg.cache_views), ("val", 1)):
             spec = cc.CacheSpec(
                 data=str(cfg.data), split=split, grid_k=self.model_cfg.completion.grid_k, views_per_object=per_object,
-                target_points=_stored_points(cfg.data), points=cfg.gt_points,
+                target_points=min(_stored_points(cfg.data), cc.TARGET_POINTS), points=cfg.gt_points,
                 max_encoded_points=self.model_cfg.completion.max_encoded_points, input_size=self.model_cfg.depth.input_size,
             )
             folder = root / split
