@@ -55,14 +55,16 @@ def make_data(root: Path, size: int, objects: int, views: int, workers: int = 1)
 
 
 def time_stage(stage: str, data: Path, out: Path, preset: str, batch: int, warmup: int, steps: int, device: str, amp: bool,
-               budget_s: float | None = None) -> dict:
+               budget_s: float | None = None, **train_fields) -> dict:
     """Time `steps` real training steps after `warmup` ones; budget_s stops the timed steps early
-    once that many seconds are spent on them (never before 2 timed steps)."""
+    once that many seconds are spent on them (never before 2 timed steps). train_fields: more
+    TrainConfig fields (e.g. completion_cache); building a completion cache is not timed."""
     from pc_from_image.training.config import TrainConfig
     from pc_from_image.training.distributed import setup_distributed
     from pc_from_image.training.loop import _Run, epoch_batches, to_device
 
-    cfg = TrainConfig(stage=stage, data=str(data), out=str(out), preset=preset, batch_size=batch, steps=10**6, device=device, amp=amp, progress=False).validate()
+    cfg = TrainConfig(stage=stage, data=str(data), out=str(out), preset=preset, batch_size=batch, steps=10**6, device=device, amp=amp, progress=False,
+                      **train_fields).validate()
     cuda = device != "cpu" and torch.cuda.is_available()
     if cuda:
         torch.cuda.reset_peak_memory_stats()
@@ -175,8 +177,9 @@ def data_rows(ctx) -> list[dict]:
                      notes="setup of the stage rows below, not a target")]
 
 
-def stage_rows(ctx, stage: str) -> list[dict]:
-    """Harness unit: samples/s of one training stage (time_stage) on the set data_rows rendered."""
+def stage_rows(ctx, stage: str, cached: bool = False) -> list[dict]:
+    """Harness unit: samples/s of one training stage (time_stage) on the set data_rows rendered;
+    cached: the completion stage on its completion cache (built before the timed steps)."""
     from bench.rows import make_row
     from bench.measure import self_peak_rss_mb
 
@@ -185,11 +188,14 @@ def stage_rows(ctx, stage: str) -> list[dict]:
     if not data.is_dir():
         raise FileNotFoundError(f"{data}: no training set; run the train:data unit first")
     batch, warmup, steps = (2, 0, 2) if ctx.quick else (8, 2, 10)
-    r = time_stage(stage, data, ctx.scratch / f"run-{stage}", HARNESS_PRESET, batch, warmup, steps, "cpu", False)
+    name = f"{stage}_cached" if cached else stage
+    extra = {"completion_cache": str(ctx.scratch / "completion-cache")} if cached else {}
+    r = time_stage(stage, data, ctx.scratch / f"run-{name}", HARNESS_PRESET, batch, warmup, steps, "cpu", False, **extra)
     notes = (f"{HARNESS_PRESET} preset, batch {batch}; ms/step {r['ms_per_step_median']:.0f} (data {r['data_ms_per_step_median']:.0f}, "
              f"compute {r['compute_ms_per_step_median']:.0f}); {r['cpu_s_per_sample']:.3f} CPU s/sample; "
              f"{r['trained_parameters'] / 1e6:.2f} M trained params")
-    return [make_row(f"train.{stage}.samples_per_s", f"{stage} stage", r["samples_per_s"], "samples/s", ctx.threads,
+    label = f"{stage} stage, from the completion cache" if cached else f"{stage} stage"
+    return [make_row(f"train.{name}.samples_per_s", label, r["samples_per_s"], "samples/s", ctx.threads,
                      repeats=r["timed_steps"], notes=notes, extra=r, peak_rss_mb=self_peak_rss_mb(),
                      peak_scope="peak RSS of the bench process (model, Adam state, data loading)")]
 

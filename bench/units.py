@@ -35,6 +35,7 @@ UNITS: tuple[Unit, ...] = (
     Unit("train:data", "train", "bench.train:data_rows"),
     Unit("train:depth", "train", "bench.train:stage_rows", {"stage": "depth"}, needs=("train:data",)),
     Unit("train:completion", "train", "bench.train:stage_rows", {"stage": "completion"}, needs=("train:data",)),
+    Unit("train:completion_cached", "train", "bench.train:stage_rows", {"stage": "completion", "cached": True}, needs=("train:data",)),
     Unit("train:joint", "train", "bench.train:stage_rows", {"stage": "joint"}, needs=("train:data",)),
     Unit("train:psgn", "train", "bench.train:stage_rows", {"stage": "psgn"}, quick=False, needs=("train:data",)),
     Unit("train:pcn", "train", "bench.train:stage_rows", {"stage": "pcn"}, quick=False, needs=("train:data",)),

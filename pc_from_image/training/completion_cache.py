@@ -109,6 +109,7 @@ def build_split(
         _write_meta(meta_path, spec, end, n)
         if progress is not None:
             progress(end, n)
+    _write_meta(meta_path, spec, n, n)  # also for an empty split, which the loop never reaches
     # The categories are cheap to recompute and stored whole at the end so a resumed build has them.
     np.save(folder / "category.npy", np.asarray(views.item_categories())[index])
     np.save(folder / "source.npy", index)
