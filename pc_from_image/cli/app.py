@@ -14,6 +14,7 @@ from pc_from_image.cli import compare as compare_cmd
 from pc_from_image.cli import evaluate as evaluate_cmd
 from pc_from_image.cli import export as export_cmd
 from pc_from_image.cli import finetune as finetune_cmd
+from pc_from_image.cli import meshes as meshes_cmd
 from pc_from_image.cli import reconstruct as reconstruct_cmd
 from pc_from_image.cli import render as render_cmd
 from pc_from_image.cli import synth as synth_cmd
@@ -26,6 +27,10 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # Click's plain help layout: flags without a "<bool>" placeholder, long option names kept whole
+    # (the rich panels cut them at 80 columns), help wrapped to the terminal up to 120 columns.
+    rich_markup_mode=None,
+    context_settings={"max_content_width": 120},
 )
 
 
@@ -53,6 +58,7 @@ app.command("reconstruct")(reconstruct_cmd.reconstruct)
 app.command("view")(view_cmd.view)
 app.command("evaluate")(evaluate_cmd.evaluate)
 app.command("export")(export_cmd.export)
+app.add_typer(meshes_cmd.app, name="meshes")
 
 
 def main() -> None:

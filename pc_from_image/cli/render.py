@@ -1,4 +1,4 @@
-"""`pcfi render --shapenet ROOT --out DIR`: render ShapeNetCore models into the `pcfi synth` format."""
+"""`pcfi render --shapenet ROOT | --meshes LIBRARY --out DIR`: render ShapeNetCore or mesh-library models into the `pcfi synth` format."""
 
 from __future__ import annotations
 
@@ -10,7 +10,11 @@ from pc_from_image.cli.errors import fail
 
 
 def render(
-    shapenet: Path = typer.Option(..., "--shapenet", help="ShapeNetCore v1 or v2 root (<synset>/<model_id>/...).", show_default=False),
+    shapenet: Path = typer.Option(None, "--shapenet", help="ShapeNetCore v1 or v2 root (<synset>/<model_id>/...).", show_default=False),
+    meshes: Path = typer.Option(
+        None, "--meshes", help="Mesh library made by `pcfi meshes import` (rendered with its own textures; split by model-id hash).",
+        show_default=False,
+    ),
     out: Path = typer.Option(..., "--out", help="Output folder (created; re-running resumes).", show_default=False),
     split: str = typer.Option("r2n2", "--split", help="Split rule: r2n2 (sorted ids per synset, first 80 % train)."),
     version: str = typer.Option("auto", "--version", help="ShapeNetCore layout: auto, v1 (model.obj) or v2 (models/model_normalized.obj)."),
@@ -24,7 +28,7 @@ def render(
     gt_points: int = typer.Option(16384, "--gt-points", help="GT surface samples per model (>= 16384)."),
     part_split: str = typer.Option("material", "--part-split", help="Part ids from OBJ material groups, object, group or none."),
 ) -> None:
-    """Render RGB, depth, mask, cameras and GT samples of ShapeNet models (readable by SynthDataset)."""
+    """Render RGB, depth, mask, cameras and GT samples of ShapeNet or mesh-library models (readable by SynthDataset)."""
     import dataclasses
 
     from rich.console import Console
@@ -35,10 +39,20 @@ def render(
     from pc_from_image.data.adapters.shapenet_render import ShapeNetConfig, render_shapenet
     from pc_from_image.data.config import SynthConfig
 
+    if (shapenet is None) == (meshes is None):
+        raise fail("give exactly one of --shapenet ROOT and --meshes LIBRARY")
+    if meshes is not None:
+        from pc_from_image.data.meshlib.render_library import RENDER_CATEGORIES
+
+        allowed = RENDER_CATEGORIES
+        if not (meshes / "manifest.json").is_file():
+            raise fail(f"--meshes {meshes}: no manifest.json; make the library with `pcfi meshes import --out {meshes}`")
+    else:
+        allowed = CATEGORY_NAMES
     names = [c.strip() for item in (categories or []) for c in item.split(",") if c.strip()]
-    unknown = [c for c in names if c not in CATEGORY_NAMES]
+    unknown = [c for c in names if c not in allowed]
     if unknown:
-        raise fail(f"--categories: unknown {', '.join(unknown)}; choose from {', '.join(CATEGORY_NAMES)}")
+        raise fail(f"--categories: unknown {', '.join(unknown)}; choose from {', '.join(allowed)}")
     if workers < 1:
         raise fail(f"--workers: must be >= 1, got {workers}")
     try:
@@ -64,21 +78,37 @@ def render(
             bar.update(task, completed=done, total=total, last=oid)
 
         try:
-            summary = render_shapenet(shapenet, out, cfg, sn, workers=workers, progress=_progress)
+            if meshes is not None:
+                summary = _render_meshes(meshes, out, cfg, workers, _progress)
+            else:
+                summary = render_shapenet(shapenet, out, cfg, sn, workers=workers, progress=_progress)
         except (ValueError, OSError) as exc:
             raise fail(str(exc)) from None
 
-    table = Table(title=f"pcfi render {summary.root} ({summary.version}) -> {out}", show_header=False)
-    table.add_row("models with an OBJ", str(summary.planned))
+    if meshes is not None:
+        title = f"pcfi render --meshes {meshes} -> {out}"
+    else:
+        title = f"pcfi render {summary.root} ({summary.version}) -> {out}"
+    table = Table(title=title, show_header=False)
+    table.add_row("models" if meshes is not None else "models with an OBJ", str(summary.planned))
     table.add_row("written / skipped (already done)", f"{summary.written} / {summary.skipped}")
-    if summary.missing:
+    if getattr(summary, "missing", None):
         table.add_row("model folders without the OBJ", f"{len(summary.missing)} (listed in manifest.json source.missing)")
     table.add_row("views written", str(summary.views_written))
     table.add_row("time", f"{summary.seconds:.1f} s ({summary.views_per_second:.1f} views/s, {workers} workers)")
     table.add_row("data set on disk", f"{summary.total_bytes / 1e6:.1f} MB")
-    table.add_row("objects per split (R2N2)", ", ".join(f"{k} {v}" for k, v in summary.split_counts.items()))
+    rule = "model-id hash" if meshes is not None else "R2N2"
+    table.add_row(f"objects per split ({rule})", ", ".join(f"{k} {v}" for k, v in summary.split_counts.items()))
+    if meshes is not None:
+        table.add_row("objects per category", ", ".join(f"{k} {v}" for k, v in summary.category_counts.items()))
     console.print(table)
     if summary.failed:
         for oid, err in summary.failed[:10]:
             console.print(f"[red]failed[/red] {oid}: {err}")
         raise fail(f"{len(summary.failed)} models failed (listed above); re-run the same command to retry them", exit_code=1)
+
+
+def _render_meshes(library: Path, out: Path, cfg, workers: int, progress):
+    from pc_from_image.data.meshlib.render_library import render_library
+
+    return render_library(library, out, cfg, workers=workers, progress=progress)

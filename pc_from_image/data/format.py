@@ -243,6 +243,29 @@ def assign_splits(objects: list[tuple[str, int]], seed: int, cfg: SplitConfig) -
     return out
 
 
+def relabel_objects(manifest: dict, labels: dict[tuple[str, int], dict], source: dict) -> dict:
+    """Rewrite a data.synth manifest for objects that come from somewhere else (ShapeNet, a mesh library).
+
+    labels: (category, index) -> {"split": ..., other fields copied into the object entry}.
+    Objects without a label are dropped (a file whose index names no model); splits, counts and
+    the `source` block are rebuilt.
+    """
+    categories = list(manifest["categories"])
+    per_category = {c: {s: 0 for s in SPLITS} for c in categories}
+    manifest["objects"] = [e for e in manifest["objects"] if (e["category"], e["index"]) in labels]
+    for entry in manifest["objects"]:
+        entry.update(labels[(entry["category"], entry["index"])])
+        per_category[entry["category"]][entry["split"]] += 1
+    manifest["counts"]["objects"] = len(manifest["objects"])
+    manifest["counts"]["views"] = len(manifest["objects"]) * int(manifest["views_per_object"])
+    manifest["counts"]["bytes"] = sum(int(e["bytes"]) for e in manifest["objects"])
+    manifest["counts"]["per_category"] = per_category
+    manifest["counts"]["per_split"] = {s: sum(per_category[c][s] for c in categories) for s in SPLITS}
+    manifest["splits"] = {s: [e["id"] for e in manifest["objects"] if e["split"] == s] for s in SPLITS}
+    manifest["source"] = source
+    return manifest
+
+
 def write_manifest(root: Path, manifest: dict) -> None:
     """Write DIR/manifest.json atomically."""
     text = json.dumps(manifest, indent=1, sort_keys=True, default=_json_default) + "\n"

@@ -79,3 +79,48 @@ def write_preview(root: str | Path, path: str | Path | None = None, views: int =
     with atomic_path(path) as tmp:
         tmp.write_bytes(png.tobytes())
     return path
+
+
+def gallery(root: str | Path, columns: int = 8, rows: int = 6, tile: int = 128, view: int = 0) -> np.ndarray:
+    """(H, W, 3) uint8 RGB grid of one view of columns x rows objects, one tile each, taken
+    round-robin over the categories (so small categories show), labelled with the category.
+
+    view: which view of each object; -1 = a different view per tile (tile number mod views).
+    """
+    if columns < 1 or rows < 1 or tile < 16:
+        raise ValueError(f"columns and rows must be >= 1 and tile >= 16, got {columns}, {rows}, {tile}")
+    root = Path(root)
+    manifest = read_manifest(root)
+    by_cat: dict[str, list[dict]] = {}
+    for entry in manifest["objects"]:
+        by_cat.setdefault(entry["category"], []).append(entry)
+    if not by_cat:
+        raise ValueError(f"{root}: the data set has no objects to show")
+    picked: list[dict] = []
+    depth = 0
+    while len(picked) < columns * rows and any(depth < len(v) for v in by_cat.values()):
+        picked += [v[depth] for v in by_cat.values() if depth < len(v)]
+        depth += 1
+    picked = picked[: columns * rows]
+    sheet = np.full((rows * (tile + _PAD) + _PAD, columns * (tile + _PAD) + _PAD, 3), 255, dtype=np.uint8)
+    for k, entry in enumerate(picked):
+        rec = read_object(root / entry["file"])
+        v = (k % rec.views) if view < 0 else min(view, rec.views - 1)
+        img = cv2.resize(rec.rgb[v], (tile, tile), interpolation=cv2.INTER_AREA) if rec.rgb.shape[1] != tile else rec.rgb[v].copy()
+        cv2.putText(img, entry["category"], (3, tile - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (0, 0, 0), 2, cv2.LINE_AA)
+        cv2.putText(img, entry["category"], (3, tile - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (255, 255, 255), 1, cv2.LINE_AA)
+        r, c = divmod(k, columns)
+        y, x = _PAD + r * (tile + _PAD), _PAD + c * (tile + _PAD)
+        sheet[y : y + tile, x : x + tile] = img
+    return sheet
+
+
+def write_png(image: np.ndarray, path: str | Path) -> Path:
+    """An (H, W, 3) uint8 RGB image as a PNG, written atomically."""
+    ok, png = cv2.imencode(".png", np.ascontiguousarray(image[..., ::-1]))
+    if not ok:
+        raise RuntimeError("OpenCV failed to encode the PNG")
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(png.tobytes())
+    return path

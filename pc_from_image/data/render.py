@@ -7,10 +7,13 @@ ray / triangle-plane intersection, so back-projecting the depth map with K lands
 to ~1e-7 object units. Outputs per view:
 
 - rgb (S, S, 3) uint8: ambient + Lambert + Blinn-Phong, per-part albedo, optional procedural
-  texture (a sum of 3D sinusoids of the canonical hit point, so it sticks to the surface),
-  one random directional light, composited over a random background;
+  texture (a sum of 3D sinusoids of the canonical hit point, so it sticks to the surface) -- or,
+  for a mesh with its own materials (data.surface), the MTL / glTF diffuse colour or UV texture
+  at the hit and the mesh's interpolated vertex normals --, one random directional light,
+  composited over a random background;
 - depth (S, S) float32: camera-frame z of the hit (object units), 0 where nothing is hit;
-- mask (S, S) bool; normals (S, S, 3) float32: camera-frame unit face normals facing the camera.
+- mask (S, S) bool; normals (S, S, 3) float32: camera-frame unit shading normals facing the camera
+  (face normals; the interpolated vertex normals for a mesh with its own surface).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import numpy as np
 import trimesh
 
 from pc_from_image.data.cameras import ViewCamera
+from pc_from_image.data.surface import SurfaceMaterials
 
 BACKGROUNDS = ("plain", "gradient", "noise", "clutter")
 
@@ -81,12 +85,14 @@ class Appearance:
 @dataclass(frozen=True)
 class RayHits:
     """First hits of one view. depth: (H, W) float32; mask: (H, W) bool; face: (H, W) int64 (-1 = miss);
-    points: (M, 3) float64 canonical hit points of the M masked pixels in row-major order."""
+    points: (M, 3) float64 canonical hit points of the M masked pixels in row-major order;
+    bary: (M, 3) float64 barycentric weights of the hit in its face's corners (same order)."""
 
     depth: np.ndarray
     mask: np.ndarray
     face: np.ndarray
     points: np.ndarray
+    bary: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -118,10 +124,12 @@ def pixel_ray_directions(fx: float, fy: float, cx: float, cy: float, width: int,
 class MeshRenderer:
     """Ray caster for one mesh in its canonical frame; build once, render any number of views.
 
-    mesh: trimesh.Trimesh; part_ids: (F,) int per face (None = one part).
+    mesh: trimesh.Trimesh; part_ids: (F,) int per face (None = one part); surface: the mesh's own
+    materials (colours / UV textures) and vertex normals, used instead of the appearance's part
+    colours and flat face normals (None = procedural look).
     """
 
-    def __init__(self, mesh: trimesh.Trimesh, part_ids: np.ndarray | None = None) -> None:
+    def __init__(self, mesh: trimesh.Trimesh, part_ids: np.ndarray | None = None, surface: SurfaceMaterials | None = None) -> None:
         from trimesh.ray.ray_pyembree import RayMeshIntersector  # ImportError here = embreex missing
 
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
@@ -142,6 +150,13 @@ class MeshRenderer:
         if part_ids.shape != (faces,):
             raise ValueError(f"part_ids must have shape ({faces},) (one per face), got {part_ids.shape}")
         self.part_ids = part_ids.astype(np.int64)
+        if surface is not None and len(surface.face_material) != faces:
+            raise ValueError(f"surface covers {len(surface.face_material)} faces, the mesh has {faces}")
+        self.surface = surface
+        self.corner_normals = None
+        if surface is not None:
+            # (F, 3, 3): the vertex normals at each face's corners, interpolated at the hit
+            self.corner_normals = np.asarray(mesh.vertex_normals, dtype=np.float64)[np.asarray(mesh.faces)]
         e1 = self.triangles[:, 1] - self.triangles[:, 0]
         e2 = self.triangles[:, 2] - self.triangles[:, 0]
         self._e1, self._e2 = e1, e2
@@ -181,13 +196,14 @@ class MeshRenderer:
         b0 = 1.0 - b1 - b2
         ok = np.isfinite(t) & (t > 0) & (np.minimum(np.minimum(b0, b1), b2) >= -barycentric_tolerance)
         hit, f, t, points = hit[ok], f[ok], t[ok], points[ok]
+        bary = np.stack([b0[ok], b1[ok], b2[ok]], axis=1)
         depth = np.zeros(h * w, dtype=np.float32)
         depth[hit] = t
         mask = np.zeros(h * w, dtype=bool)
         mask[hit] = True
         face_map = np.full(h * w, -1, dtype=np.int64)
         face_map[hit] = f
-        return RayHits(depth.reshape(h, w), mask.reshape(h, w), face_map.reshape(h, w), points)
+        return RayHits(depth.reshape(h, w), mask.reshape(h, w), face_map.reshape(h, w), points, bary)
 
     def render(
         self,
@@ -212,7 +228,19 @@ class MeshRenderer:
         n_cam = self.face_normals[f] @ camera.R.T
         facing = np.einsum("ij,ij->i", n_cam, x_cam) > 0  # normal points away from the camera: flip it
         n_cam[facing] *= -1.0
-        shade = shade_points(hits.points, x_cam, n_cam, self.part_ids[f], appearance, light)
+        albedo = None
+        if self.surface is not None:
+            smooth = np.einsum("kc,kcd->kd", hits.bary, self.corner_normals[f]) @ camera.R.T
+            smooth /= np.maximum(np.linalg.norm(smooth, axis=1, keepdims=True), 1e-12)
+            smooth[facing] *= -1.0  # the same side as the face normal (two-sided surfaces)
+            # a vertex normal tilted past the silhouette would light the face from behind
+            ok = np.einsum("ij,ij->i", smooth, n_cam) > 0.2
+            n_cam[ok] = smooth[ok]
+            # a pixel's footprint on the surface, in object units: depth / f, stretched by obliquity
+            cos = np.abs(np.einsum("ij,ij->i", n_cam, x_cam)) / np.linalg.norm(x_cam, axis=1)
+            footprint = hits.depth.reshape(-1)[flat_mask] / k.fx / np.maximum(cos, 0.25)
+            albedo = self.surface.albedo(f, hits.bary, footprint)
+        shade = shade_points(hits.points, x_cam, n_cam, self.part_ids[f], appearance, light, albedo)
         rgb = background.reshape(-1, 3).copy()
         rgb[flat_mask] = np.clip(np.rint(shade * 255.0), 0, 255).astype(np.uint8)
         normals = np.zeros((k.height * k.width, 3), dtype=np.float32)
@@ -227,16 +255,26 @@ class MeshRenderer:
 
 
 def shade_points(
-    x_canon: np.ndarray, x_cam: np.ndarray, n_cam: np.ndarray, parts: np.ndarray, app: Appearance, light: np.ndarray
+    x_canon: np.ndarray,
+    x_cam: np.ndarray,
+    n_cam: np.ndarray,
+    parts: np.ndarray,
+    app: Appearance,
+    light: np.ndarray,
+    albedo: np.ndarray | None = None,
 ) -> np.ndarray:
     """Ambient + Lambert + Blinn-Phong colour of M surface points: (M, 3) float64 in [0, 1].
 
     x_canon, x_cam: (M, 3) hit points (canonical / camera frame); n_cam: (M, 3) unit normals facing
-    the camera; parts: (M,) part index into app.part_colors; light: (3,) unit vector to the light.
+    the camera; parts: (M,) part index into app.part_colors; light: (3,) unit vector to the light;
+    albedo: (M, 3) the surface's own colours (a textured mesh), replacing the part colours and
+    the procedural texture.
     """
-    n_parts = len(app.part_colors)
-    albedo = app.part_colors[np.clip(parts, 0, n_parts - 1)]
-    if app.texture_amplitude > 0 and len(app.texture_freqs):
+    own = albedo is not None
+    if not own:
+        n_parts = len(app.part_colors)
+        albedo = app.part_colors[np.clip(parts, 0, n_parts - 1)]
+    if not own and app.texture_amplitude > 0 and len(app.texture_freqs):
         noise = np.sin(x_canon @ app.texture_freqs.T + app.texture_phases).mean(axis=1)
         albedo = albedo * (1.0 + app.texture_amplitude * noise)[:, None]
     view = -x_cam / np.linalg.norm(x_cam, axis=1, keepdims=True)

@@ -40,7 +40,8 @@ from pc_from_image.data.gt import sample_surface_points
 from pc_from_image.data.render import MeshRenderer, sample_appearance, sample_background, sample_light
 
 ShapeFn = Callable[[str, int, int], object]
-"""generate_shape(category, index, seed) -> an object with .mesh, .part_ids, .part_names, .variant."""
+"""generate_shape(category, index, seed) -> an object with .mesh, .part_ids, .part_names, .variant
+(and optionally .surface, a data.surface.SurfaceMaterials with the mesh's own colours / textures)."""
 
 _RADIUS_TOLERANCE = 1e-4
 
@@ -82,7 +83,8 @@ def render_object(category: str, index: int, cfg: SynthConfig, shape_fn: ShapeFn
         cameras = [crop_to_object(cam, vertices, cfg.size, cfg.crop_margin) for cam in cameras]
     appearance = sample_appearance(n_parts, cfg.render, np.random.default_rng(app_ss))
     view_rng = np.random.default_rng(view_ss)
-    renderer = MeshRenderer(mesh, part_ids)
+    # a shape with its own materials (a library mesh) is shown as it is, not in random colours
+    renderer = MeshRenderer(mesh, part_ids, getattr(shape, "surface", None))
     v, s = len(cameras), cfg.size
     rgb = np.empty((v, s, s, 3), np.uint8)
     depth = np.empty((v, s, s), np.float32)

@@ -26,8 +26,8 @@ from pc_from_image.data.adapters.shapenet import (
     ShapeNetTree,
     scan_shapenet,
 )
-from pc_from_image.data.config import SPLITS, SplitConfig, SynthConfig
-from pc_from_image.data.format import MANIFEST_NAME, atomic_write_bytes, object_id, object_relpath, write_manifest
+from pc_from_image.data.config import SplitConfig, SynthConfig
+from pc_from_image.data.format import MANIFEST_NAME, atomic_write_bytes, object_id, object_relpath, relabel_objects, write_manifest
 
 SPLIT_RULES = ("r2n2",)
 SOURCE_NAME = "source.json"
@@ -133,25 +133,10 @@ def _write_source(out: Path, source: dict) -> None:
 
 def apply_r2n2_manifest(manifest: dict, tree: ShapeNetTree, source: dict) -> dict:
     """Rewrite the splits, counts and object entries of a data.synth manifest for a ShapeNet tree."""
-    by_key = {(m.category, m.index): m for m in tree.models}
-    categories = list(manifest["categories"])
-    per_category = {c: {s: 0 for s in SPLITS} for c in categories}
-    # a file whose index the tree does not have cannot be one of its models (the digests guard the rest)
-    manifest["objects"] = [e for e in manifest["objects"] if (e["category"], e["index"]) in by_key]
-    for entry in manifest["objects"]:
-        m = by_key[(entry["category"], entry["index"])]
-        entry["split"] = m.split
-        entry["synset"] = m.synset
-        entry["model_id"] = m.model_id
-        per_category[m.category][m.split] += 1
-    manifest["counts"]["objects"] = len(manifest["objects"])
-    manifest["counts"]["views"] = len(manifest["objects"]) * int(manifest["views_per_object"])
-    manifest["counts"]["bytes"] = sum(int(e["bytes"]) for e in manifest["objects"])
-    manifest["counts"]["per_category"] = per_category
-    manifest["counts"]["per_split"] = {s: sum(per_category[c][s] for c in categories) for s in SPLITS}
-    manifest["splits"] = {s: [e["id"] for e in manifest["objects"] if e["split"] == s] for s in SPLITS}
-    manifest["source"] = source
-    return manifest
+    labels = {
+        (m.category, m.index): {"split": m.split, "synset": m.synset, "model_id": m.model_id} for m in tree.models
+    }
+    return relabel_objects(manifest, labels, source)
 
 
 def render_shapenet(

@@ -1,0 +1,63 @@
+"""`pcfi meshes import --out DIR`: artist-made models from Debian packages -> a mesh library (docs/data.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from pc_from_image.cli.errors import fail
+
+app = typer.Typer(help="Mesh library of artist-made models (Debian packages) and data sets mixed from renders.", no_args_is_help=True)
+
+
+@app.command("import")
+def import_(
+    out: Path = typer.Option(..., "--out", help="Library folder (created; re-running resumes). Packages are cached in DIR/cache.", show_default=False),
+    sources: str = typer.Option("sweethome3d,torcs,flightgear", "--sources", help="Comma-separated sources: sweethome3d, torcs, flightgear."),
+    limit: int = typer.Option(None, "--limit", help="At most N models per source (default all).", show_default=False),
+    from_: list[Path] = typer.Option(
+        None, "--from", help="Downloaded .deb files or unpacked trees (dpkg -x) to use instead of apt-get (repeatable).", show_default=False
+    ),
+    max_texture: int = typer.Option(512, "--max-texture", help="Longer texture side kept in the library (pixels)."),
+) -> None:
+    """Fetch (or take --from), convert and normalise the models; write DIR/meshes/*.glb and DIR/manifest.json."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from pc_from_image.data.meshlib.library import ImportConfig, import_library
+    from pc_from_image.data.meshlib.packages import PackageUnavailable
+
+    names = tuple(s.strip() for s in sources.split(",") if s.strip())
+    try:
+        cfg = ImportConfig(sources=names, limit=limit, max_texture_size=max_texture)
+    except ValueError as exc:
+        raise fail(f"--sources/--limit: {exc}") from None
+    for path in from_ or []:
+        if not path.exists():
+            raise fail(f"--from {path}: no such file or folder; give the .deb files or the folders dpkg -x made")
+    console = Console(stderr=True)
+
+    def _progress(done: int, total: int, model_id: str) -> None:
+        if done % 50 == 0 or done == total:
+            console.print(f"[dim]{done}/{total}[/dim] {model_id}")
+
+    try:
+        summary = import_library(out, cfg, list(from_) if from_ else None, _progress, log=lambda line: console.print(line, markup=False, highlight=False))
+    except PackageUnavailable as exc:
+        raise fail(str(exc)) from None
+    except (ValueError, OSError) as exc:
+        raise fail(str(exc)) from None
+    table = Table(title=f"pcfi meshes import -> {out}")
+    categories = sorted({c for per in summary.counts.values() for c in per})
+    table.add_column("source")
+    for c in categories:
+        table.add_column(c, justify="right")
+    table.add_column("all", justify="right")
+    for source, per in summary.counts.items():
+        table.add_row(source, *[str(per.get(c, 0)) for c in categories], str(sum(per.values())))
+    console.print(table)
+    console.print(
+        f"models converted {summary.converted}, resumed {summary.resumed}, duplicates {summary.duplicates}, "
+        f"skipped {len(summary.skipped)} (listed in manifest.json), {summary.seconds:.1f} s"
+    )
