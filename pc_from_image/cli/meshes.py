@@ -61,3 +61,30 @@ def import_(
         f"models converted {summary.converted}, resumed {summary.resumed}, duplicates {summary.duplicates}, "
         f"skipped {len(summary.skipped)} (listed in manifest.json), {summary.seconds:.1f} s"
     )
+
+
+@app.command("mix")
+def mix(
+    synth: Path = typer.Option(..., "--synth", help="Procedural set (pcfi synth output).", show_default=False),
+    real: Path = typer.Option(..., "--real", help="Real set (pcfi render --meshes output).", show_default=False),
+    out: Path = typer.Option(..., "--out", help="Folder for the mixed manifest (objects are referenced, not copied).", show_default=False),
+    real_share: float = typer.Option(0.5, "--real-share", help="Fraction of each category's objects (per split) taken from the real set."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the hash that orders the objects picked."),
+) -> None:
+    """Mix a procedural and a real rendered set per category into one data set that train / evaluate read like a synth folder."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from pc_from_image.data.meshlib.mix import MixConfig, mix_datasets
+
+    try:
+        manifest = mix_datasets(synth, real, out, MixConfig(real_share=real_share, seed=seed))
+    except (ValueError, OSError) as exc:
+        raise fail(str(exc)) from None
+    table = Table(title=f"pcfi meshes mix -> {out} (real share {real_share})")
+    for col in ("category", "synth", "real", "train", "val", "test"):
+        table.add_column(col, justify="left" if col == "category" else "right")
+    for c in manifest["categories"]:
+        src, spl = manifest["mix"]["per_category_source"][c], manifest["counts"]["per_category"][c]
+        table.add_row(c, str(src["synth"]), str(src["real"]), str(spl["train"]), str(spl["val"]), str(spl["test"]))
+    Console(stderr=True).print(table)
