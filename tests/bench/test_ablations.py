@@ -97,3 +97,31 @@ def test_table_prints_the_runs_own_category_means_scaled(tmp_path):
     row = table.headline(run)
     assert row["views"] == 3 and row["chamfer_l2"] == pytest.approx(42.1) and row["depth_mae"] == pytest.approx(4.5)
     assert "| before | 3 | 42.100 | 100.000 | 0.300 | 0.020 | 4.500 |" in table.markdown({"before": row})
+
+
+def test_curves_reads_samples_seen_and_flat_plane_matches_a_loop(tmp_path):
+    import torch
+
+    from bench.ablations.curves import flat_plane_mae, read_curve
+    from pc_from_image.config import get_preset
+    from pc_from_image.data.dataset import SynthDataset
+    from pc_from_image.training.samples import TrainingSamples
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"train": {"batch_size": 4, "val_items": 0}}))
+    records = [{"event": "start", "world_size": 2}, {"event": "val", "step": 10, "metrics": {"depth_l1": 0.3}},
+               {"event": "train", "step": 11}, {"event": "val", "step": 20, "metrics": {"depth_l1": 0.2}}]
+    (run / "log.jsonl").write_text("\n".join(json.dumps(r) for r in records))
+    assert read_curve(run, "depth_l1") == [(80, 0.3), (160, 0.2)]
+    with pytest.raises(ValueError, match="no val record"):
+        read_curve(run, "chamfer")
+    data = make_eval_data(tmp_path / "data")
+    views = TrainingSamples(SynthDataset(data, "test", preload=False, n_points=1), get_preset("cpu"))
+    errs = []
+    for i in range(len(views)):
+        item = views[i]
+        rel = [float(v) for v in item["gt_depth_rel"][item["mask"]]]
+        med = float(torch.tensor(rel).median())
+        errs += [abs(v - med) for v in rel]
+    assert len(errs) > 0 and abs(flat_plane_mae(str(data), 0, "test") - sum(errs) / len(errs)) < 1e-6
