@@ -46,9 +46,9 @@ def reconstruct(
     sampling: str = typer.Option("fps", "--sampling", help="How --points picks points: 'fps' (farthest point) or 'random'."),
     seed: int = typer.Option(None, "--seed", help="Seed for --sampling random (default 0) or a random fps start.", show_default=False),
     batch_size: int = typer.Option(16, "--batch-size", help="Photos per forward pass."),
-    skip_existing: bool = typer.Option(False, "--skip-existing", metavar="", help="Skip photos whose outputs (sidecar included) already exist."),
-    save_mask: bool = typer.Option(False, "--save-mask", metavar="", help="Also write X.mask.png: the mask used (file, alpha or auto), at the photo's size."),
-    fsync: bool = typer.Option(False, "--fsync", metavar="", help="Flush each output to disk before its rename (survives a power loss; slower)."),
+    skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip photos whose outputs (sidecar included) already exist."),
+    save_mask: bool = typer.Option(False, "--save-mask", help="Also write X.mask.png: the mask used (file, alpha or auto), at the photo's size."),
+    fsync: bool = typer.Option(False, "--fsync", help="Flush each output to disk before its rename (survives a power loss; slower)."),
     weights: Path = typer.Option(None, "--weights", help=f"Checkpoint (default ${WEIGHTS_ENV}, else {SHIPPED_WEIGHTS}).", show_default=False),
     device: str = typer.Option("auto", "--device", help="cpu, cuda or auto."),
 ) -> None:

@@ -69,8 +69,8 @@ def run_jobs(
     (written photos are reported as soon as their files are, checked before every photo), in
     job order except that failures before the model (unreadable photo, bad mask) come at once.
 
-    KeyboardInterrupt: the photo being written is finished (files of a photo are never left
-    half), then Interrupted is raised with the outcomes so far; the rest are not started.
+    KeyboardInterrupt: the photos already through the network are written, then Interrupted is
+    raised with the outcomes so far; the rest are not started.
     """
     outcomes: dict[int, Outcome] = {}
     writing: list[tuple[int, Future]] = []
@@ -137,18 +137,11 @@ def run_jobs(
             _flush(writer)
             _drain()
         except KeyboardInterrupt:
-            # The writer thread is not interrupted: what it has started it finishes, and those
-            # photos count as written; what waits in the queue is dropped.
+            # Photos whose network output exists (at most one batch, handed to the writer) are
+            # still written: that takes milliseconds, and it makes "N written" exact. A second
+            # Ctrl-C while they are written stops at once (no file is ever left half: io.atomic).
             pending.clear()
-            for _, future in writing:
-                future.cancel()
-            finished = []
-            for index, future in writing:
-                if not future.cancelled():
-                    finished.append((index, future.result()))
-            writing.clear()
-            for index, outcome in finished:
-                _done(index, outcome)
+            _drain()
             raise Interrupted([outcomes[i] for i in sorted(outcomes)], len(jobs)) from None
     return [outcomes[i] for i in sorted(outcomes)]
 

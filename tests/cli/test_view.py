@@ -38,3 +38,21 @@ def test_view_errors(tmp_path):
         assert res.exit_code == 2, res.output
         assert res.stderr.startswith(start) and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not (tmp_path / "v.png").exists()
+
+
+def test_view_draws_the_file_colours(tmp_path):
+    pts = np.random.default_rng(1).normal(size=(400, 3))
+    green = np.tile(np.array([[0, 200, 0]], np.uint8), (400, 1))
+    for suffix in (".ply", ".glb", ".npz"):
+        cloud = save_cloud(tmp_path / f"g{suffix}", pts, green)
+        out = tmp_path / f"g{suffix}.png"
+        res = runner.invoke(app, ["view", str(cloud), "--out", str(out), "--size", "64"])
+        assert res.exit_code == 0 and "own colours" in res.stdout, res.output
+        sheet = np.asarray(Image.open(out)).astype(int)
+        drawn = ~((sheet[..., 0] == sheet[..., 1]) & (sheet[..., 1] == sheet[..., 2]))  # background, frames, labels are grey
+        assert drawn.sum() > 100
+        pure = (sheet[drawn][:, 0] == 0) & (sheet[drawn][:, 2] == 0) & (sheet[drawn][:, 1] > 0)
+        assert pure.mean() > 0.95  # shaded green; the rest is where the panel labels are blended over points
+    plain = save_cloud(tmp_path / "plain.ply", pts)
+    res = runner.invoke(app, ["view", str(plain), "--out", str(tmp_path / "p.png"), "--size", "64"])
+    assert res.exit_code == 0 and "coloured by depth" in res.stdout
