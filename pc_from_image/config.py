@@ -255,6 +255,23 @@ PRESETS: dict[str, ModelConfig] = {
         pcn=PCNConfig(width=0.5),
         psgn=PSGNConfig(width=0.5),
     ),
+    # The cpu preset with an output head that does not waste points: the 1024 most confident cells'
+    # coarse points (grid + delta) are the cloud (no folding), the confidence head learns "this cell
+    # holds surface" (PRESET_LOSS_SETTINGS), and a quarter-width depth network, 3x cheaper per
+    # sample, so that it sees many more samples in the same CPU time (docs/model.md).
+    "cpu-surface": ModelConfig(
+        depth=DepthNetConfig(input_size=128, width=0.25),
+        completion=CompletionConfig(grid_k=32, width=0.5, num_keypoints=1024, patch_u=1, num_points=1024, fold=False),
+        pcn=PCNConfig(width=0.5),
+        psgn=PSGNConfig(width=0.5),
+    ),
+}
+
+# Loss settings and weights a preset trains with by default, over the stage's (training.stages);
+# --weight overrides them. Data, like the presets: a preset whose head means something else
+# names its targets here.
+PRESET_LOSS_SETTINGS: dict[str, dict[str, Any]] = {
+    "cpu-surface": {"confidence_target": "surface", "confidence_pos_weight": 5.0, "delta_far_weight": 0.1},
 }
 
 

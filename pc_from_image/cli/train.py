@@ -12,13 +12,14 @@ from pathlib import Path
 import typer
 
 from pc_from_image.cli.errors import fail
+from pc_from_image.config import PRESETS
 
 
 def train(
     stage: str = typer.Option("joint", "--stage", help="depth | completion | joint | psgn | pcn."),
     data: Path = typer.Option(..., "--data", help="Data set folder (from `pcfi synth`).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
-    preset: str = typer.Option("cpu", "--preset", help="Model preset (cpu, paper)."),
+    preset: str = typer.Option("cpu", "--preset", help="Model preset: " + ", ".join(sorted(PRESETS)) + "."),
     overrides: list[str] = typer.Option(None, "--set", help="Model-config override KEY=VALUE, e.g. depth.width=0.25 (repeatable)."),
     categories: list[str] = typer.Option(None, "--categories", help="Categories to train on (repeat or comma-separate); default all."),
     steps: int = typer.Option(1000, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),

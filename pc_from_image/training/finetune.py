@@ -454,7 +454,7 @@ def source_supervision(ckpt: dict[str, Any], model_cfg: ModelConfig) -> dict[str
         return {"source_loss_weights": dict(origin["source_loss_weights"]), "source_gt_points": int(origin["source_gt_points"])}
     train = ckpt["config"].get("train") if isinstance(ckpt["config"].get("train"), dict) else {}
     overrides = dict(train.get("loss_weights") or {}) if ckpt["stage"] == "joint" else {}
-    weights = stage_weights("joint", model_cfg, overrides)
+    weights = stage_weights("joint", model_cfg, overrides, train.get("preset"))
     return {"source_loss_weights": weights.to_dict(), "source_gt_points": int(train.get("gt_points") or 2048)}
 
 

@@ -22,7 +22,7 @@ import dataclasses
 import torch
 from torch import nn
 
-from pc_from_image.config import ModelConfig, get_preset
+from pc_from_image.config import PRESET_LOSS_SETTINGS, ModelConfig, get_preset
 from pc_from_image.geometry.projection import backproject_object
 from pc_from_image.losses.grid_targets import confidence_loss, delta_loss
 from pc_from_image.losses.joint import LossWeights, joint_loss
@@ -58,8 +58,10 @@ def trained_components(stage: str) -> tuple[str, ...]:
     return {"depth": ("depth_net",), "completion": ("completion",), "pcn": ("completion",)}.get(stage, ("",))
 
 
-def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float]) -> LossWeights:
-    """The stage's default LossWeights, minus grid terms for a PCN completion, plus ``overrides``."""
+def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float], preset: str | None = None) -> LossWeights:
+    """The stage's default LossWeights, minus grid terms for a PCN completion and the key-point
+    Chamfer where the key points are the output (fold=false: it would repeat the Chamfer), plus the
+    preset's PRESET_LOSS_SETTINGS, plus ``overrides``."""
     if stage == "depth":
         w = LossWeights.depth_stage()
     elif stage in ("completion", "pcn"):
@@ -78,7 +80,9 @@ def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float
     if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "pcn":
         for name in _GRID_TERMS:
             setattr(w, name, 0.0)
-    w = dataclasses.replace(w, **overrides)
+    if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "grid" and not model_cfg.completion.fold:
+        w.keypoint_chamfer = 0.0
+    w = dataclasses.replace(w, **{**PRESET_LOSS_SETTINGS.get(preset or "", {}), **overrides})
     if stage == "psgn" and any(getattr(w, n) for n in ("depth", "depth_l1", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full")):
         raise ValueError("stage psgn predicts points only: it supports the chamfer and projection loss weights")
     if model_cfg.completion_kind == "pcn" and any(getattr(w, n) for n in _GRID_TERMS):

@@ -242,3 +242,20 @@ def test_precomputed_grid_targets_give_the_joint_loss(tiny_data, tiny_overrides)
         for name in parts:
             torch.testing.assert_close(parts[name], ref_parts[name], rtol=1e-6, atol=1e-7)
         torch.testing.assert_close(total, ref_total, rtol=1e-6, atol=1e-6)
+
+
+def test_preset_loss_settings_and_unfolded_key_points():
+    from pc_from_image.config import PRESET_LOSS_SETTINGS, get_preset
+    from pc_from_image.training.stages import stage_weights
+
+    surface = get_preset("cpu-surface")
+    assert not surface.completion.fold and surface.completion.num_keypoints == surface.completion.num_points == 1024
+    w = stage_weights("completion", surface, {}, "cpu-surface")
+    for name, value in PRESET_LOSS_SETTINGS["cpu-surface"].items():
+        assert getattr(w, name) == value
+    assert w.keypoint_chamfer == 0 and w.chamfer == 1  # the key points are the output: one Chamfer, not two
+    assert stage_weights("completion", surface, {"confidence_target": "gaussian"}, "cpu-surface").confidence_target == "gaussian"
+    plain = stage_weights("completion", get_preset("cpu"), {}, "cpu")
+    assert plain.confidence_target == "gaussian" and plain.keypoint_chamfer == 1
+    with pytest.raises(ValueError, match="confidence_target must be one of"):
+        TrainConfig(stage="completion", data="d", out="o", loss_weights={"confidence_target": "cells"}).validate()
