@@ -84,6 +84,7 @@ class CompletionConfig:
     num_points: int = 1024  # N = m * u^2 output points
     folding_hidden: tuple[int, ...] = (512, 512)  # hidden widths of each of the two folding MLPs
     patch_scale: float = 0.05  # half-extent of the fixed 2D patch grid, in object units
+    keypoint_pool: float = 1.0  # > 1: farthest-point sampling of the m key points among the pool*m most confident cells; 1 = the m most confident
     fold: bool = True  # False: no folding decoder, the m key points (grid + delta) are the output (needs patch_u = 1)
     max_encoded_points: int = 0  # nearest-neighbour search of the encoding among at most this many evenly spaced partial points; 0 = all
 
@@ -119,6 +120,8 @@ class CompletionConfig:
             raise ValueError(f"completion.max_encoded_points must be >= 0 (0 = all points), got {self.max_encoded_points}")
         if self.patch_u <= 0:
             raise ValueError(f"completion.patch_u must be positive, got {self.patch_u}")
+        if not self.keypoint_pool >= 1.0:
+            raise ValueError(f"completion.keypoint_pool must be >= 1 (1 = the m most confident cells), got {self.keypoint_pool}")
         if not self.fold and self.patch_u != 1:
             raise ValueError(f"completion.fold=false outputs the key points themselves: patch_u must be 1, got {self.patch_u}")
         if self.num_points != self.num_keypoints * self.patch_u**2:

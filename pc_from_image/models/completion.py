@@ -20,6 +20,7 @@ paper does not say whether its decoder has them (``skip=False`` removes them).
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -44,6 +45,42 @@ def select_keypoints(coarse: torch.Tensor, confidence: torch.Tensor, m: int) -> 
     index = torch.sort(confidence.detach(), dim=1, descending=True, stable=True).indices[:, :m]
     keypoints = coarse.gather(1, index[..., None].expand(-1, -1, 3))
     return keypoints, index
+
+
+def farthest_point_order(points: np.ndarray, m: int) -> np.ndarray:
+    """Greedy farthest-point sampling: (P, 3) -> (m,) indices, starting at row 0 (the most
+    confident candidate); each next pick maximises the distance to those already picked
+    (ties: the lower row). m <= P."""
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points must be (P, 3), got {points.shape}")
+    if not 0 < m <= points.shape[0]:
+        raise ValueError(f"m must be in [1, {points.shape[0]}], got {m}")
+    picked = np.empty(m, np.int64)
+    picked[0] = 0
+    d2 = ((points - points[0]) ** 2).sum(1)
+    for i in range(1, m):
+        j = int(np.argmax(d2))
+        picked[i] = j
+        d2 = np.minimum(d2, ((points - points[j]) ** 2).sum(1))
+    return picked
+
+
+def select_spread_keypoints(
+    coarse: torch.Tensor, confidence: torch.Tensor, m: int, pool: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """m key points spread over the surface: farthest-point sampling among the ``pool`` most
+    confident coarse points (pool >= m), so that a confident region cannot take every point.
+
+    coarse: (B, K, 3), confidence: (B, K) -> (keypoints (B, m, 3), index (B, m) int64), in FPS
+    order. As in select_keypoints, the index carries no gradient and the points do.
+    """
+    if not m <= pool <= coarse.shape[1]:
+        raise ValueError(f"pool must be in [m={m}, K={coarse.shape[1]}], got {pool}")
+    _, cand = select_keypoints(coarse, confidence, pool)
+    pts = coarse.detach().gather(1, cand[..., None].expand(-1, -1, 3)).to("cpu", torch.float64).numpy()
+    order = np.stack([farthest_point_order(p, m) for p in pts])
+    index = cand.gather(1, torch.from_numpy(order).to(cand.device))
+    return coarse.gather(1, index[..., None].expand(-1, -1, 3)), index
 
 
 class GridCompletion(nn.Module):
@@ -108,7 +145,11 @@ class GridCompletion(nn.Module):
         delta = volume_to_grid(self.delta_head(x))
         confidence = volume_to_grid(self.confidence_head(x))[..., 0]
         coarse = grid_points(k, encoding.device, encoding.dtype)[None] + delta
-        keypoints, index = select_keypoints(coarse, confidence, self.cfg.num_keypoints)
+        m, pool = self.cfg.num_keypoints, int(round(self.cfg.keypoint_pool * self.cfg.num_keypoints))
+        if pool > m:
+            keypoints, index = select_spread_keypoints(coarse, confidence, m, min(pool, coarse.shape[1]))
+        else:
+            keypoints, index = select_keypoints(coarse, confidence, m)
         points = self.folding(keypoints, feature) if self.cfg.fold else keypoints
         return {
             "delta": delta,

@@ -1,5 +1,6 @@
 import dataclasses
 
+import numpy as np
 import pytest
 import torch
 from torch import nn
@@ -96,3 +97,34 @@ def test_folding_patches_belong_to_their_keypoint():
     assert torch.equal(out, kp.repeat_interleave(4, dim=1))
     with pytest.raises(ValueError, match=r"keypoints must be \(B, 4, 3\)"):
         dec(torch.randn(2, 5, 3), torch.randn(2, 6))
+
+
+def test_farthest_point_order_matches_brute_force():
+    from pc_from_image.models.completion import farthest_point_order
+
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(30, 3))
+    got = farthest_point_order(pts, 8)
+    want = [0]
+    for _ in range(7):
+        dist = [min(float(((pts[j] - pts[i]) ** 2).sum()) for i in want) for j in range(30)]
+        want.append(max(range(30), key=lambda j: (dist[j], -j)))
+    assert got.tolist() == want
+
+
+def test_spread_keypoints_cover_two_clusters_that_top_m_does_not(make_config):
+    from pc_from_image.models.completion import select_spread_keypoints
+
+    # 20 confident points in one tight cluster, 20 slightly less confident far away
+    coarse = torch.cat([torch.randn(1, 20, 3) * 0.01, torch.randn(1, 20, 3) * 0.01 + 1.0], dim=1).requires_grad_(True)
+    conf = torch.cat([torch.full((1, 20), 2.0), torch.full((1, 20), 1.0)], dim=1)
+    _, top = select_keypoints(coarse, conf, 10)
+    assert bool((top < 20).all())
+    kp, idx = select_spread_keypoints(coarse, conf, 10, 40)
+    assert bool((idx < 20).any()) and bool((idx >= 20).any())
+    assert torch.equal(kp, coarse.gather(1, idx[..., None].expand(-1, -1, 3)))
+    kp.sum().backward()
+    assert float(coarse.grad.sum()) == 30.0  # 10 points x 3 coordinates
+    cfg = dataclasses.replace(make_config().completion, keypoint_pool=2.0)
+    out = GridCompletion(cfg)(torch.randn(2, 16**3, 3))
+    assert out["keypoints"].shape == (2, 32, 3) and len(set(out["keypoint_index"][0].tolist())) == 32
