@@ -1,10 +1,10 @@
-# The two commands at the top of README.md. Both create the environment when it is missing.
+# The commands at the top of README.md. Each creates the environment when it is missing.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean-venv
+.PHONY: demo test install bench clean-venv
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -13,12 +13,21 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/pcfi reconstruct examples --out demo_out
+	$(BIN)/pcfi reconstruct examples --out demo_out --format ply,glb
 	$(BIN)/pcfi compare demo_out/chair.ply examples/gt/chair.ply
-	@echo "demo: clouds (.ply), depth maps (.depth.png, .depth_preview.png), previews (.preview.png) and sidecars (.json) are in demo_out/"
+	@echo ""
+	@echo "made: demo_out/<photo>.ply and .glb (coloured clouds), .partial.ply (the visible surface), .depth.png and"
+	@echo "      .depth_full.png (depth of the crop / aligned with the photo), .preview.png and .json, for each photo in examples/"
+	@echo "open first: demo_out/chair.preview.png (the input crop and the cloud from three sides), then demo_out/chair.glb"
+	@echo "      in any glTF viewer; for the pcfi command: source $(VENV)/bin/activate (or make install)"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+install: $(STAMP)
+	mkdir -p $(HOME)/.local/bin
+	ln -sf $(abspath $(BIN))/pcfi $(HOME)/.local/bin/pcfi
+	@echo "install: $(HOME)/.local/bin/pcfi -> $(abspath $(BIN))/pcfi (if pcfi is still not found: add $(HOME)/.local/bin to PATH)"
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[bench]'

@@ -21,7 +21,7 @@ def _weights(items: list[str]) -> dict:
 
 def finetune(
     data: str = typer.Option(..., "--data", metavar="KIND:PATH", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks) or synth:DIR.", show_default=False),
-    weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (not needed with --resume).", show_default=False),
+    weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped weights/pcfi-cpu-synth13.pt; not needed with --resume).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     steps: int = typer.Option(200, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),
     batch_size: int = typer.Option(4, "--batch-size", help="Images per step per process."),
@@ -54,8 +54,18 @@ def finetune(
     source_batch_size: int = typer.Option(0, "--source-batch-size", help="Source views per step; 0 = --batch-size."),
     target_weight: float = typer.Option(100.0, "--target-weight", help="Multiplier of the self-supervised loss (it is ~200x smaller than the source loss); 0 with --source = rehearsal alone (the control)."),
 ) -> None:
-    """Fine-tune a trained model on unlabeled photos + masks with L_d and L_p (no 3D ground truth)."""
+    """Fine-tune a trained model on unlabeled photos + masks, without 3D ground truth: by default
+    the completion network with the silhouette terms L_p + coverage (the paper's L_d on request:
+    --weight partial_to_full=1)."""
     from pc_from_image.training.finetune import FinetuneConfig
+
+    if weights is None and not resume:
+        from pc_from_image.inference.weights import NoWeightsError, require_default_weights
+
+        try:
+            weights = require_default_weights("--weights ")
+        except NoWeightsError as exc:
+            raise fail(str(exc)) from None
 
     try:
         cfg = FinetuneConfig(
