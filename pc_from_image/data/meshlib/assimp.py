@@ -3,7 +3,8 @@
 trimesh does not read AC3D and the project does not parse it itself. The command is the
 system's `assimp` if on PATH, else the one unpacked from assimp-utils (+ its libraries) into the
 cache, run with LD_LIBRARY_PATH pointing at the unpacked libraries. PCFI_ASSIMP=/path/to/assimp
-names one explicitly (tests use it; its libraries are looked for in ../lib/*/ beside it).
+names one explicitly (tests use it; its libraries are looked for in <prefix>/lib and
+<prefix>/lib/<multiarch> for <prefix>/bin/assimp).
 """
 
 from __future__ import annotations
@@ -45,10 +46,10 @@ class Assimp:
             raise ValueError(f"{source}: assimp export failed ({lines[-1].strip() if lines else 'no message'})")
 
 
-def _lib_dirs(root: Path) -> tuple[Path, ...]:
-    return tuple(sorted(p for p in (root / "usr/lib").glob("*-linux-gnu") if p.is_dir())) + (
-        (root / "usr/lib",) if (root / "usr/lib").is_dir() else ()
-    )
+def _lib_dirs(prefix: Path) -> tuple[Path, ...]:
+    """prefix/lib/<multiarch> and prefix/lib (prefix: the folder holding bin/ and lib/, e.g. <tree>/usr)."""
+    lib = prefix / "lib"
+    return tuple(sorted(p for p in lib.glob("*-linux-gnu") if p.is_dir())) + ((lib,) if lib.is_dir() else ())
 
 
 def find_assimp(unpacked_roots: list[Path] = ()) -> Assimp | None:
@@ -59,11 +60,11 @@ def find_assimp(unpacked_roots: list[Path] = ()) -> Assimp | None:
         binary = Path(named)
         if not binary.is_file():
             raise ValueError(f"{ENV_VAR}={named}: no such file; point it at the assimp executable or unset it")
-        return Assimp(binary, _lib_dirs(binary.parent.parent))
+        return Assimp(binary, _lib_dirs(binary.parent.parent))  # <prefix>/bin/assimp
     on_path = shutil.which("assimp")
     if on_path:
         return Assimp(Path(on_path))
     binaries = [r / "usr/bin/assimp" for r in unpacked_roots if (r / "usr/bin/assimp").is_file()]
     if not binaries:
         return None
-    return Assimp(binaries[0], tuple(d for r in unpacked_roots for d in _lib_dirs(r)))
+    return Assimp(binaries[0], tuple(d for r in unpacked_roots for d in _lib_dirs(r / "usr")))

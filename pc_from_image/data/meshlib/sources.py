@@ -141,6 +141,14 @@ def _rotation_from_catalog(text: str | None) -> np.ndarray:
     return np.array(values).reshape(3, 3)
 
 
+def _sh3d_model_key(model: str) -> str:
+    """The model's file stem, prefixed by its folder when the two differ (the catalogs keep each
+    model in a folder of its own name; one that does not must not collide with another)."""
+    path = Path(model)
+    folder = path.parent.name
+    return slug(path.stem) if folder in ("", path.stem) or len(path.parts) < 3 else slug(f"{folder}-{path.stem}")
+
+
 def sweethome3d_candidates(tree: PackageTree) -> list[ModelCandidate]:
     """Every catalog entry of every .sh3f library in the package."""
     out = []
@@ -155,7 +163,7 @@ def sweethome3d_candidates(tree: PackageTree) -> list[ModelCandidate]:
             name = entry.get("name", Path(model).stem)
             rot = _rotation_from_catalog(entry.get("modelRotation"))
             out.append(ModelCandidate(
-                model_id=f"sh3d-{slug(archive.stem)}-{slug(Path(model).stem)}",
+                model_id=f"sh3d-{slug(archive.stem)}-{_sh3d_model_key(model)}",
                 source="sweethome3d",
                 package=tree.name,
                 library=archive.stem,

@@ -61,8 +61,11 @@ def share_materials(geoms: list[trimesh.Trimesh]) -> int:
 def turn(geoms: list[trimesh.Trimesh], rotation: np.ndarray) -> list[trimesh.Trimesh]:
     """Apply v -> rotation @ v (3, 3) in place to every geometry; returns them."""
     rot = np.asarray(rotation, dtype=np.float64)
-    if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-4):
-        raise ValueError(f"rotation must be a (3, 3) orthonormal matrix, got {rotation!r}")
+    if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-2):
+        raise ValueError(f"rotation must be a (3, 3) orthonormal matrix, got {np.asarray(rotation).tolist()}")
+    # catalogs print their matrices with ~7 digits: snap to the nearest orthonormal matrix
+    u, _, vt = np.linalg.svd(rot)
+    rot = u @ vt
     matrix = np.eye(4)
     matrix[:3, :3] = rot
     for g in geoms:
