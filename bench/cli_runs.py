@@ -66,22 +66,36 @@ def reconstruct_cmd(inputs: Path, out: Path) -> list[str]:
 
 
 def one_image_rows(ctx) -> list[dict]:
-    """`pcfi reconstruct examples/<photo> --out tmp`, cold process to files written: median of 3 (quick: 1)."""
+    """`pcfi reconstruct examples/<photo> --out tmp`, cold process to files written, and a bare
+    `python -c "import torch"` run just before each, in the same harness run (so both see the same
+    machine and load): medians of 3 pairs (quick: 1), and their ratio, the cold-start overhead of
+    everything pcfi does beyond importing torch."""
     photos = example_photos()
     photo = next((p for p in photos if p.stem == "chair"), photos[0])  # the README demo's photo
-    runs = []
+    env = child_env(ctx.threads)
+    runs, torch_runs = [], []
     for r in range(1 if ctx.quick else 3):
+        torch_runs.append(_checked(run_measured([sys.executable, "-c", "import torch"], cwd=REPO, env=env, timeout_s=300), "import torch"))
         out = ctx.scratch / f"one-{r}"
-        m = _checked(run_measured(reconstruct_cmd(photo, out), cwd=REPO, env=child_env(ctx.threads), timeout_s=300), "pcfi reconstruct")
+        m = _checked(run_measured(reconstruct_cmd(photo, out), cwd=REPO, env=env, timeout_s=300), "pcfi reconstruct")
         if not (out / f"{photo.stem}.json").is_file():
             raise RuntimeError(f"pcfi reconstruct {photo} wrote no sidecar into {out}")
         runs.append(m)
         shutil.rmtree(out, ignore_errors=True)
     walls = [m.wall_s for m in runs]
-    return [make_row("cold_start.one_image_s", f"pcfi reconstruct {photo.relative_to(REPO)} (cold process, files written)",
-                     statistics.median(walls), "s", ctx.threads, repeats=len(runs),
-                     notes=f"weights {WEIGHTS.relative_to(REPO)}; mask examples/masks/{photo.stem}.png; --device cpu",
-                     peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE)]
+    torch_walls = [m.wall_s for m in torch_runs]
+    one, bare = statistics.median(walls), statistics.median(torch_walls)
+    return [
+        make_row("cold_start.one_image_s", f"pcfi reconstruct {photo.relative_to(REPO)} (cold process, files written)",
+                 one, "s", ctx.threads, repeats=len(runs),
+                 notes=f"weights {WEIGHTS.relative_to(REPO)}; mask examples/masks/{photo.stem}.png; --device cpu",
+                 peak_rss_mb=max(m.peak_rss_mb for m in runs), peak_scope=SCOPE),
+        make_row("cold_start.import_torch_s", 'python -c "import torch" (cold process, the reference)', bare, "s", ctx.threads,
+                 repeats=len(torch_runs), notes=f"min {min(torch_walls):.3f} s, max {max(torch_walls):.3f} s; run before each pcfi run",
+                 peak_rss_mb=max(m.peak_rss_mb for m in torch_runs), peak_scope="peak RSS of the python process (os.wait4)"),
+        make_row("cold_start.one_image_over_torch", "cold pcfi reconstruct / bare import torch, same harness run", one / bare, "x",
+                 ctx.threads, repeats=len(runs), notes=f"median {one:.2f} s / median {bare:.2f} s, runs interleaved"),
+    ]
 
 
 def make_folder(root: Path, count: int) -> Path:

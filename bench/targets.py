@@ -21,6 +21,7 @@ class Target:
 TARGETS: dict[str, Target] = {
     "cold_start.help_s": Target("<=", 0.5, "issue 7"),
     "cold_start.one_image_s": Target("<=", 3.0, "issue 7"),
+    "cold_start.one_image_over_torch": Target("<=", 1.5, "issue 16"),
     "folder.img_per_s": Target(">=", 15.0, "issue 7"),
     "forward.cpu.b1_ms": Target("<=", 60.0, "issue 7"),
     "forward.cpu.b16_img_per_s": Target(">=", 25.0, "issue 7"),

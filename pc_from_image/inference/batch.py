@@ -116,7 +116,7 @@ def run_jobs(
         pending.clear()
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pcfi-write") as writer:
-        writer.submit(_import_writers)  # ~0.35 s of imports (trimesh above all) beside the first batch
+        writer.submit(_import_writers, options.formats)  # the writers' imports beside the first batch
         try:
             for index, job in enumerate(jobs):
                 _drain(finished_only=True)
@@ -146,8 +146,9 @@ def run_jobs(
     return [outcomes[i] for i in sorted(outcomes)]
 
 
-def _import_writers() -> None:
-    import trimesh  # noqa: F401
+def _import_writers(formats: tuple[str, ...]) -> None:
+    if set(formats) - {"ply", "npz"}:  # OBJ and GLB are trimesh's (binary PLY is point-cloud-utils')
+        import trimesh  # noqa: F401
 
     import pc_from_image.io.clouds  # noqa: F401
     import pc_from_image.io.depth  # noqa: F401

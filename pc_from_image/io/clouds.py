@@ -1,9 +1,13 @@
 """Point-cloud files: PLY (binary or ASCII), OBJ (vertices only), NPZ and GLB.
 
-PLY, OBJ and GLB are written and read by trimesh; NPZ by numpy. What each format keeps:
+Binary PLY is written by point-cloud-utils, ASCII PLY, OBJ and GLB by trimesh, NPZ by numpy;
+everything but NPZ is read by trimesh. What each format keeps:
 
-- PLY: coordinates as float32 (trimesh's PLY writer; ASCII PLY prints them with 8
-  decimals), optional uint8 RGBA colours.
+- PLY: coordinates as float32, optional uint8 RGBA colours (ASCII PLY prints coordinates with
+  8 decimals). The binary file is byte for byte what trimesh's PLY exporter writes, less its
+  comment line (tests/io check this); point-cloud-utils writes it because the network already
+  loads it, while importing trimesh (scipy, networkx) costs about 0.8 s of a cold
+  `pcfi reconstruct`.
 - OBJ: ``v x y z [r g b]`` lines with 8 decimals (trimesh's OBJ writer), no faces.
 - NPZ: ``points`` (N, 3) float64, lossless; optional ``colors`` (N, 3|4) uint8.
   On load, ``points`` is read, else ``vertices`` (trimesh's attribute name), else the
@@ -106,6 +110,8 @@ def save_cloud(
     fmt = cloud_format(path, format)
     pts = _check_points(points)
     cols = None if colors is None else _check_colors(colors, len(pts))
+    if fmt == "ply":
+        return _save_binary_ply(path, pts, cols)
     if fmt == "npz":
         arrays = {NPZ_POINTS_KEY: pts}
         if cols is not None:
@@ -123,8 +129,22 @@ def save_cloud(
     if fmt == "obj":
         data = cloud.export(file_type="obj", include_color=cols is not None)
     else:
-        data = cloud.export(file_type="ply", encoding="ascii" if fmt == "ply-ascii" else "binary")
+        data = cloud.export(file_type="ply", encoding="ascii")
     return atomic_write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
+
+
+def _save_binary_ply(path: str | os.PathLike[str], pts: np.ndarray, cols: np.ndarray | None) -> Path:
+    import point_cloud_utils as pcu
+
+    # Fresh C-ordered arrays: point-cloud-utils 0.34 crashes on views into larger arrays. Colours
+    # go in as k / 255, which it writes back as exactly k.
+    v = np.array(pts, dtype=np.float32, order="C", copy=True)
+    with atomic_path(path) as tmp:
+        if cols is None:
+            pcu.save_mesh_v(str(tmp), v)
+        else:
+            pcu.save_mesh_vc(str(tmp), v, np.array(cols, dtype=np.float64, order="C") / 255.0)
+    return Path(path)
 
 
 def load_cloud(path: str | os.PathLike[str], *, mesh_vertices: bool = False) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 import os
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import trimesh
@@ -123,9 +125,22 @@ def test_failing_write_leaves_no_file_and_no_temp(tmp_path, cloud, monkeypatch):
             raise OSError("disk full")
 
     monkeypatch.setattr(clouds, "atomic_write_bytes", broken_write)
-    for name in ["new.ply", "keep.ply"]:
+    for name in ["new.obj", "new.glb"]:
         with pytest.raises(OSError, match="disk full"):
             save_cloud(tmp_path / name, pts)
+    assert sorted(os.listdir(tmp_path)) == ["keep.ply"]
+
+    import point_cloud_utils as pcu
+
+    def broken_ply(path, v, *colors):
+        Path(path).write_bytes(b"ply\nformat binary_little_endian 1.0\n")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(pcu, "save_mesh_v", broken_ply)
+    monkeypatch.setattr(pcu, "save_mesh_vc", broken_ply)
+    for name in ["new.ply", "keep.ply"]:
+        with pytest.raises(OSError, match="disk full"):
+            save_cloud(tmp_path / name, pts, None if name == "new.ply" else np.zeros((len(pts), 3), np.uint8))
     assert sorted(os.listdir(tmp_path)) == ["keep.ply"]
     assert (tmp_path / "keep.ply").read_bytes() == before
 
@@ -183,3 +198,17 @@ def test_mesh_vertices_opt_in(tmp_path):
     box = trimesh.creation.box()
     box.export(tmp_path / "box.obj")
     np.testing.assert_allclose(load_cloud(tmp_path / "box.obj", mesh_vertices=True), box.vertices)
+
+
+@pytest.mark.parametrize("with_colors", [False, True])
+def test_binary_ply_is_what_trimesh_writes(tmp_path, with_colors):
+    """point-cloud-utils writes the binary PLY: the same bytes as trimesh's exporter, less its comment line."""
+    import trimesh
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 300):
+        pts = rng.normal(size=(n, 3))
+        cols = np.stack([np.arange(n) % 256, (7 * np.arange(n)) % 256, np.full(n, 255)], 1).astype(np.uint8) if with_colors else None
+        ours = save_cloud(tmp_path / f"c{n}.ply", pts, cols).read_bytes()
+        theirs = trimesh.PointCloud(pts, colors=cols).export(file_type="ply")
+        assert ours == theirs.replace(b"comment https://github.com/mikedh/trimesh\n", b"")
