@@ -231,11 +231,14 @@ def synthesize(
     progress: Callable[[int, int, str], None] | None = None,
     shape_fn: ShapeFn | None = None,
     category_names: tuple[str, ...] | None = None,
+    counts: dict[str, int] | None = None,
 ) -> SynthSummary:
     """Render every object of `cfg` missing under `root`, then (re)write root/manifest.json.
 
     workers: processes (1 = in this process). progress(done, total, object_id) is called after
-    each object. shape_fn / category_names replace the procedural shape set (tests, adapters).
+    each object. shape_fn / category_names replace the procedural shape set (tests, adapters);
+    counts (category -> objects, each <= cfg.objects_per_category) lets categories of an adapter
+    have fewer objects, so that one worker pool renders them all.
     Raises ValueError if root holds a data set made with a different content config.
     Workers are spawned (not forked), so a script calling this with workers > 1 needs the usual
     `if __name__ == "__main__":` guard; shape_fn must then be importable (module level).
@@ -253,7 +256,11 @@ def synthesize(
     write_manifest(root, build_manifest(root, cfg, categories, names, "running"))
     remove_stale_temps(root)
 
-    planned = [(cat, i) for cat in categories for i in range(cfg.objects_per_category)]
+    counts = counts or {}
+    too_many = {c: n for c, n in counts.items() if n > cfg.objects_per_category}
+    if too_many:
+        raise ValueError(f"counts exceed objects_per_category ({cfg.objects_per_category}): {too_many}")
+    planned = [(cat, i) for cat in categories for i in range(counts.get(cat, cfg.objects_per_category))]
     todo = [(cat, i) for cat, i in planned if not Path(root, object_relpath(cat, i)).is_file()]
     summary = SynthSummary(root=root, planned=len(planned), written=0, skipped=len(planned) - len(todo))
     t0 = time.perf_counter()

@@ -151,25 +151,18 @@ def render_library(
     _check_and_write_source(out, source)
     shapes = LibraryShapes(str(library))
     base = dataclasses.replace(cfg, split=dataclasses.replace(cfg.split, rule="hash"))
-    todo = sum(1 for c in categories for i in range(len(index[c])) if not Path(out, object_relpath(c, i)).is_file())
-    summary = LibraryRenderSummary(out, planned=sum(len(index[c]) for c in categories))
-    done_before = 0
-    for category in categories:
-        sub = dataclasses.replace(base, objects_per_category=len(index[category]), categories=(category,))
-
-        def _progress(done: int, total: int, oid: str, offset: int = done_before) -> None:
-            if progress is not None:
-                progress(min(offset + done, todo), todo, oid)
-
-        part = synthesize(out, sub, workers=workers, progress=_progress, shape_fn=shapes, category_names=RENDER_CATEGORIES)
-        summary.failed.extend(part.failed)
-        summary.written += part.written
-        summary.views_written += part.views_written
-        summary.seconds += part.seconds
-        done_before += part.written + len(part.failed)
+    counts = {c: len(index[c]) for c in categories}
+    # one synthesize call for all categories: one worker pool instead of one per category
+    sub = dataclasses.replace(base, objects_per_category=max(counts.values()), categories=categories)
+    part = synthesize(out, sub, workers=workers, progress=progress, shape_fn=shapes, category_names=RENDER_CATEGORIES, counts=counts)
+    summary = LibraryRenderSummary(out, planned=sum(counts.values()))
+    summary.failed.extend(part.failed)
+    summary.written = part.written
+    summary.views_written = part.views_written
+    summary.seconds = part.seconds
     summary.skipped = summary.planned - summary.written - len(summary.failed)
-    full = dataclasses.replace(base, objects_per_category=max(len(index[c]) for c in categories), categories=categories)
-    manifest = build_manifest(out, full, categories, RENDER_CATEGORIES, "complete" if not summary.failed else "incomplete")
+    # the manifest synthesize wrote splits by object id; the final one splits by model id
+    manifest = build_manifest(out, sub, categories, RENDER_CATEGORIES, "complete" if not summary.failed else "incomplete")
     labels = {
         (c, i): {"split": model_split(cfg.seed, m["id"], cfg.split), "model_id": m["id"], "library_category": m["category"],
                  "model_source": m["source"]}
