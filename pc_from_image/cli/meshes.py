@@ -88,3 +88,24 @@ def mix(
         src, spl = manifest["mix"]["per_category_source"][c], manifest["counts"]["per_category"][c]
         table.add_row(c, str(src["synth"]), str(src["real"]), str(spl["train"]), str(spl["val"]), str(spl["test"]))
     Console(stderr=True).print(table)
+
+
+@app.command("sheet")
+def sheet(
+    data: Path = typer.Option(..., "--data", help="Rendered data set (pcfi render --meshes / synth / mix output).", show_default=False),
+    out: Path = typer.Option(..., "--out", help="PNG to write.", show_default=False),
+    columns: int = typer.Option(8, "--columns", help="Tiles per row."),
+    rows: int = typer.Option(4, "--rows", help="Rows of tiles."),
+    tile: int = typer.Option(128, "--tile", help="Tile side in pixels."),
+    split: str = typer.Option("", "--split", help="Only objects of this split (default all)."),
+    palette: bool = typer.Option(False, "--palette", help="256-colour PNG (about a third of the size; for docs)."),
+) -> None:
+    """Contact sheet: one view of columns x rows objects, round-robin over the categories."""
+    from pc_from_image.data.preview import gallery, write_png
+
+    try:
+        image = gallery(data, columns=columns, rows=rows, tile=tile, view=-1, split=split or None)
+        write_png(image, out, palette=palette)
+    except (ValueError, OSError) as exc:
+        raise fail(str(exc)) from None
+    typer.echo(f"wrote {out} ({image.shape[1]}x{image.shape[0]})")

@@ -81,11 +81,12 @@ def write_preview(root: str | Path, path: str | Path | None = None, views: int =
     return path
 
 
-def gallery(root: str | Path, columns: int = 8, rows: int = 6, tile: int = 128, view: int = 0) -> np.ndarray:
+def gallery(root: str | Path, columns: int = 8, rows: int = 6, tile: int = 128, view: int = 0, split: str | None = None) -> np.ndarray:
     """(H, W, 3) uint8 RGB grid of one view of columns x rows objects, one tile each, taken
     round-robin over the categories (so small categories show), labelled with the category.
 
     view: which view of each object; -1 = a different view per tile (tile number mod views).
+    split: only objects of this split (None = all).
     """
     if columns < 1 or rows < 1 or tile < 16:
         raise ValueError(f"columns and rows must be >= 1 and tile >= 16, got {columns}, {rows}, {tile}")
@@ -93,7 +94,8 @@ def gallery(root: str | Path, columns: int = 8, rows: int = 6, tile: int = 128, 
     manifest = read_manifest(root)
     by_cat: dict[str, list[dict]] = {}
     for entry in manifest["objects"]:
-        by_cat.setdefault(entry["category"], []).append(entry)
+        if split is None or entry["split"] == split:
+            by_cat.setdefault(entry["category"], []).append(entry)
     if not by_cat:
         raise ValueError(f"{root}: the data set has no objects to show")
     picked: list[dict] = []
@@ -115,12 +117,15 @@ def gallery(root: str | Path, columns: int = 8, rows: int = 6, tile: int = 128, 
     return sheet
 
 
-def write_png(image: np.ndarray, path: str | Path) -> Path:
-    """An (H, W, 3) uint8 RGB image as a PNG, written atomically."""
-    ok, png = cv2.imencode(".png", np.ascontiguousarray(image[..., ::-1]))
-    if not ok:
-        raise RuntimeError("OpenCV failed to encode the PNG")
+def write_png(image: np.ndarray, path: str | Path, palette: bool = False) -> Path:
+    """An (H, W, 3) uint8 RGB image as a PNG, written atomically. palette: 256 adaptive colours
+    (Pillow's median cut, dithered) -- a third of the bytes, for sheets kept in the docs."""
+    from PIL import Image
+
     path = Path(path)
+    img = Image.fromarray(np.ascontiguousarray(image))
+    if palette:
+        img = img.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.FLOYDSTEINBERG)
     with atomic_path(path) as tmp:
-        tmp.write_bytes(png.tobytes())
+        img.save(tmp, format="PNG", optimize=True)
     return path
