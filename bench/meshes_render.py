@@ -4,6 +4,7 @@
     nice .venv/bin/python bench/meshes_render.py data_out/meshes            # 48 textured models, 12 views, 128 px, 2 workers
     .venv/bin/python bench/meshes_render.py LIB --models 16 --workers 1 --json out.json
 
+`--keep DIR` keeps the rendered set (its source.json then names a deleted temporary library).
 Picks the first `--models` models with at least one textured part, round-robin over the
 library's categories (ids sorted), links them into a temporary sub-library and renders it into a
 temporary folder (both deleted afterwards). Also times the stages of a few models in this
@@ -90,6 +91,7 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=128)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None, help="also write the JSON result here")
+    ap.add_argument("--keep", type=Path, default=None, help="render into this folder and keep it (e.g. for pcfi meshes sheet)")
     args = ap.parse_args()
 
     from pc_from_image.data.config import SynthConfig
@@ -105,8 +107,11 @@ def main() -> None:
     cfg = SynthConfig(size=args.size, camera=dataclasses.replace(base.camera, views=args.views))
     with tempfile.TemporaryDirectory(prefix="pcfi-bench-meshes-") as tmp:
         lib = sub_library(args.library, models, Path(tmp, "lib"))
+        out = args.keep if args.keep is not None else Path(tmp, "out")
+        if args.keep is not None and args.keep.exists():
+            raise SystemExit(f"--keep {args.keep}: exists; give a new folder (a resumed render would time nothing)")
         t = time.perf_counter()
-        s = render_library(lib, Path(tmp, "out"), cfg, workers=args.workers)
+        s = render_library(lib, out, cfg, workers=args.workers)
         wall = time.perf_counter() - t
     if s.failed:
         raise SystemExit(f"{len(s.failed)} models failed, e.g. {s.failed[0]}")

@@ -202,6 +202,16 @@ def import_library(
     candidates, lods = _candidates(trees, cfg)
     state["lod_variants"] = sorted(str(Path(p).name) for p in lods)
     kept = {m["id"]: m for m in state["models"] if (root / m["file"]).is_file()}
+    if cfg.limit is None:
+        # a full run of a source drops the models its rules no longer offer (e.g. a part now skipped)
+        offered = {c.model_id for c in candidates}
+        for mid, m in list(kept.items()):
+            if m["source"] in cfg.sources and mid not in offered:
+                log(f"dropped {mid}: no longer a model of {m['source']}")
+                (root / m["file"]).unlink(missing_ok=True)
+                del kept[mid]
+        # duplicates of other sources are re-found (and re-converted once) when those run again
+        state["duplicates"] = [d for d in state["duplicates"] if d["id"] in offered]
     state["models"] = list(kept.values())
     digests = {m["geometry_digest"]: m["id"] for m in state["models"]}
     duplicate_ids = {d["id"] for d in state["duplicates"]}

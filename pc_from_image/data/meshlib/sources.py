@@ -37,7 +37,7 @@ _LOD = re.compile(r"-lod\d+$", re.IGNORECASE)
 # FlightGear AI folders ship lights, effects and separate parts beside the aircraft model
 _FG_SKIP_DIRS = re.compile(r"^(lights?|effects?|shadows?|sounds?)$", re.IGNORECASE)
 _FG_SKIP_NAMES = re.compile(
-    r"light|shadow|droptank|drop-tank|tank|bomb|missile|rocket|toggle|prop(eller)?\b|prop-|wheel|gear|pilot|crew|pod\b|fuel|disc|blur|strobe|beacon|flame|smoke|canopy",
+    r"light|shadow|droptank|drop-tank|tank|bomb|missile|rocket|toggle|prop(eller)?\b|prop-|wheel|gear|pilot|crew|pods?\b|fuel|disc|blur|strobe|beacon|flame|smoke|canopy|exhaust|ssme|probe|banner",
     re.IGNORECASE,
 )
 # y up, front +x -> front +z: -90 degrees about y; front -x -> +z: +90 degrees about y
