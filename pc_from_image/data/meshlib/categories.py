@@ -22,7 +22,8 @@ _NAME_RULES: tuple[tuple[str, str | None], ...] = (
     (r"\bdesk lamp\b|\blamp|lantern|chandelier|\blight\b|lights\b|spotlight|lamppost|fluorescent", "lamp"),
     (r"television cabinet|tv stand|sink cabinet|cabinet|wardrobe|drawers|dresser|cupboard|locker|\bchest\b(?! freezer)|sideboard|vanity", "cabinet"),
     (r"remote control|headphones|\bphone stand", None),
-    (r"\btv\b|television|\bscreen\b(?! door)|monitor|imac|\bdisplay\b", "display"),
+    # not "screen": Sweet Home 3D's "Screen" is a folding room divider
+    (r"\btv\b|television|monitor|imac|\bdisplay\b|flat screen", "display"),
     (r"\bphone\b|iphone|telephone", "telephone"),
     (r"speaker", "loudspeaker"),
     (r"sofa|couch|settee|futon couch", "sofa"),

@@ -128,6 +128,22 @@ def _candidates(trees: dict[str, PackageTree], cfg: ImportConfig) -> tuple[list[
     return out, lods
 
 
+def _catalog_fields(cand: ModelCandidate, tree_root: Path) -> dict:
+    """The manifest fields that come from the package and the rules, not from the conversion."""
+    return {
+        "id": cand.model_id,
+        "source": cand.source,
+        "package": cand.package,
+        "library": cand.library,
+        "name": cand.name,
+        "catalog_category": cand.catalog_category,
+        "creator": cand.creator,
+        "licence": cand.licence,
+        "category": cand.category,
+        "origin": cand.origin.replace(str(tree_root), "").lstrip("/"),
+    }
+
+
 def convert_model(cand: ModelCandidate, assimp: Assimp | None, cfg: ImportConfig, work: Path) -> tuple[bytes, dict]:
     """One candidate -> (GLB bytes, manifest fields). ValueError with the reason when it cannot be used."""
     obj = cand.prepare(work, assimp)
@@ -220,6 +236,8 @@ def import_library(
     since_checkpoint = 0
     for n, cand in enumerate(candidates, 1):
         if cand.model_id in kept or cand.model_id in duplicate_ids:
+            if cand.model_id in kept:  # the catalog-derived fields follow the current rules (category map)
+                kept[cand.model_id].update(_catalog_fields(cand, trees[cand.source].root))
             summary.resumed += 1
             if progress:
                 progress(n, len(candidates), cand.model_id)
@@ -237,19 +255,7 @@ def import_library(
             continue
         finally:
             shutil.rmtree(work, ignore_errors=True)
-        entry = {
-            "id": cand.model_id,
-            "source": cand.source,
-            "package": cand.package,
-            "library": cand.library,
-            "name": cand.name,
-            "catalog_category": cand.catalog_category,
-            "creator": cand.creator,
-            "licence": cand.licence,
-            "category": cand.category,
-            "origin": cand.origin.replace(str(trees[cand.source].root), "").lstrip("/"),
-            **fields,
-        }
+        entry = {**_catalog_fields(cand, trees[cand.source].root), **fields}
         if fields["geometry_digest"] in digests:
             entry["duplicate_of"] = digests[fields["geometry_digest"]]
             state["duplicates"].append({k: entry[k] for k in ("id", "origin", "duplicate_of")})
