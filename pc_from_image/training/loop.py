@@ -20,7 +20,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -224,12 +224,15 @@ class _Progress:
             self.bar.stop()
 
 
-def train(cfg: TrainConfig, console=None) -> TrainResult:
-    """Run one training stage as ``cfg`` says; see the module docstring. Returns on every rank."""
+def train(cfg: TrainConfig, console=None, clock: Callable[[], float] = time.monotonic) -> TrainResult:
+    """Run one training stage as ``cfg`` says; see the module docstring. Returns on every rank.
+
+    clock: seconds for the --max-minutes budget and the checkpoint interval (tests inject one).
+    """
     cfg.validate()
     ctx = setup_distributed(cfg.device)
     try:
-        result = _Run(cfg, ctx, console).run()
+        result = _Run(cfg, ctx, console, clock).run()
         # Leave together: a rank that tears gloo down while rank 0 still writes files aborts.
         barrier(ctx)
         return result
@@ -238,7 +241,8 @@ def train(cfg: TrainConfig, console=None) -> TrainResult:
 
 
 class _Run:
-    def __init__(self, cfg: TrainConfig, ctx: DistContext, console) -> None:
+    def __init__(self, cfg: TrainConfig, ctx: DistContext, console, clock: Callable[[], float] = time.monotonic) -> None:
+        self.clock = clock
         self.cfg = cfg
         self.ctx = ctx
         self.console = console
@@ -531,8 +535,8 @@ class _Run:
         window_steps = 0
         window_time = 0.0
         last_eval = self.step if self.resumed is not None else -1
-        last_save = time.monotonic()
-        self._clock_start = time.monotonic()
+        last_save = self.clock()
+        self._clock_start = self.clock()
         self._clock_before = float((self.resumed or {}).get("train_seconds", 0.0))
         if self.resumed is None and self._validate_at_start():
             val_metrics = self._validate(train_metrics)
@@ -565,9 +569,9 @@ class _Run:
                     if cfg.eval_every and self.step % cfg.eval_every == 0 and self.step < cfg.steps:
                         val_metrics = self._validate(train_metrics)
                         last_eval = self.step
-                    if time.monotonic() - last_save >= cfg.checkpoint_every_s and self.step < cfg.steps:
+                    if self.clock() - last_save >= cfg.checkpoint_every_s and self.step < cfg.steps:
                         self._save(LAST, self._metrics(train_metrics, val_metrics))
-                        last_save = time.monotonic()
+                        last_save = self.clock()
                     if self.step >= cfg.steps:
                         break
                     if self._should_stop():
@@ -621,7 +625,7 @@ class _Run:
 
     def train_seconds(self) -> float:
         """Wall-clock seconds this run has trained for, including the runs it resumed (set up in run())."""
-        return self._clock_before + (time.monotonic() - self._clock_start)
+        return self._clock_before + (self.clock() - self._clock_start)
 
     def _out_of_time(self) -> bool:
         # Checked between steps so a budgeted run always ends on a whole step, validated and saved.

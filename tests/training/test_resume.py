@@ -89,20 +89,34 @@ def test_resume_refusals(runs, tiny_data, tiny_overrides, tmp_path):
         train(TrainConfig(stage="joint", out=str(root / "full"), resume=True, **{**base, "overrides": {**tiny_overrides, "depth.width": 0.125}}))
 
 
-def test_max_minutes_stops_on_a_whole_step_and_resume_keeps_the_spent_budget(tiny_data, tiny_overrides, tmp_path):
+def test_max_minutes_stops_on_a_whole_step_and_resume_keeps_the_spent_budget(tiny_data, tiny_overrides, tmp_path, monkeypatch):
+    from pc_from_image.training.loop import _Run
+
+    # An injected clock that advances one minute per optimizer step and not otherwise, so the
+    # test does not depend on how fast this machine runs a step.
+    now = [0.0]
+    step = _Run.train_step
+
+    def one_minute_step(self, batch):
+        out = step(self, batch)
+        now[0] += 60.0
+        return out
+
+    monkeypatch.setattr(_Run, "train_step", one_minute_step)
+    clock = lambda: now[0]  # noqa: E731
     common = dict(stage="joint", data=str(tiny_data), overrides=tiny_overrides, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False)
-    budget = 1e-6  # minutes: spent after the first step
-    result = train(TrainConfig(out=str(tmp_path / "run"), steps=50, max_minutes=budget, **common))
+    budget = 0.5  # minutes: spent by the first step
+    result = train(TrainConfig(out=str(tmp_path / "run"), steps=50, max_minutes=budget, **common), clock=clock)
     assert result.step == 1
     ckpt = load_checkpoint(tmp_path / "run" / "last.pt")
-    assert ckpt["step"] == 1 and ckpt["train_seconds"] > 0
+    assert ckpt["step"] == 1 and ckpt["train_seconds"] == 60.0
     end = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()][-1]
     assert end["event"] == "end" and "max_minutes" in end["stopped"]
     # The budget is summed over resumes: a resumed run that has already spent it trains no further.
-    again = train(TrainConfig(out=str(tmp_path / "run"), steps=50, max_minutes=budget, resume=True, **common))
+    again = train(TrainConfig(out=str(tmp_path / "run"), steps=50, max_minutes=budget, resume=True, **common), clock=clock)
     assert again.step == 1
     # Without a limit the same run goes on to its step count.
-    free = train(TrainConfig(out=str(tmp_path / "run"), steps=3, resume=True, **common))
+    free = train(TrainConfig(out=str(tmp_path / "run"), steps=3, resume=True, **common), clock=clock)
     assert free.step == 3
 
 
