@@ -9,7 +9,7 @@ For an output stem X (from the photo's path relative to its input root, see ``sa
     X.mask.png                   with save_mask: the mask used, at the upright photo's size
     X.depth_preview.png          colour-mapped depth, for people
     X.preview.png                the input crop and the cloud from three viewpoints (io.preview)
-    X.json                       sidecar: intrinsics and their source, crop box, frame, timings, weights
+    X.json                       sidecar: intrinsics and their source, crop box, frame, colours, timings, weights
 
 Every file is written atomically; the sidecar is written last, so its presence means the photo
 is complete (``--skip-existing``). If any write fails, the files already written for that photo
@@ -29,7 +29,7 @@ import numpy as np
 from pc_from_image import __version__
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN
 from pc_from_image.inference.prepare import Prepared
-from pc_from_image.inference.reconstructor import Result
+from pc_from_image.inference.result import Result
 from pc_from_image.inference.resample import METHODS, resample_indices
 
 CLOUD_FORMATS = ("ply", "obj", "npz", "glb")

@@ -1,5 +1,8 @@
 """A photo + mask -> the network's input: the square crop around the mask, at S x S, with K.
 
+The photo is a file, a PIL image or an array, the mask a file, a PIL image, an array, the alpha
+channel or GrabCut (inference.sources: in-memory inputs take the same steps, decoded whole).
+
 Steps (docs/reconstruct.md): read the header (size, EXIF orientation and focal tags); resolve
 the focal length of the full-size upright photo (geometry.focal.resolve_focal, the source is
 recorded); get the mask (a file, the alpha channel, or GrabCut) in the full-size upright grid;
