@@ -205,8 +205,7 @@ def test_render_samples_the_texture_at_the_hit():
 
 def test_render_split_by_model_and_mix(library, tmp_path):
     base, _ = library
-    cfg = SynthConfig(size=32, gt_points=16384)
-    cfg = SynthConfig(size=32, camera=type(cfg.camera)(views=2, fov_range_deg=cfg.camera.fov_range_deg))
+    cfg = dataclasses_replace_views(SynthConfig(size=32), 2)
     summary = render_library(base / "lib", tmp_path / "real", cfg)
     assert summary.written == 2 and not summary.failed
     manifest = read_manifest(tmp_path / "real")
@@ -218,7 +217,6 @@ def test_render_split_by_model_and_mix(library, tmp_path):
     # the rule's fractions over many ids (a split never depends on views)
     splits = [model_split(0, f"sh3d-lib-model{i}", SplitConfig()) for i in range(3000)]
     assert abs(splits.count("train") / 3000 - 0.8) < 0.03 and abs(splits.count("val") / 3000 - 0.1) < 0.03
-    # a real render shows the texture: the chair's views hold the four block colours' hues
     chair = SynthDataset(tmp_path / "real", manifest["objects"][0]["split"], preload=False)
     assert chair[0]["image"].shape == (3, 32, 32)
     # mixed with a procedural set at real share 0.5: one procedural chair per real chair
@@ -293,3 +291,26 @@ def test_ac3d_car_converted_with_assimp(tmp_path):
     geoms = read_glb((tmp_path / "lib" / model["file"]).read_bytes())
     _, _, surface = surface_from_geometries(geoms)
     assert surface.textures[0] is not None and surface.textures[0].size == (16, 16)
+
+
+def test_cli_render_meshes_sheet_and_mix_errors(library, tmp_path):
+    base, _ = library
+    out = tmp_path / "real"
+    result = runner.invoke(app, ["render", "--meshes", str(base / "lib"), "--out", str(out), "--views", "2", "--size", "32"])
+    assert result.exit_code == 0, result.output
+    assert "model-id hash" in result.output and read_manifest(out)["counts"]["objects"] == 2
+    both = runner.invoke(app, ["render", "--meshes", str(base / "lib"), "--shapenet", str(tmp_path), "--out", str(tmp_path / "x")])
+    assert both.exit_code == 2 and "exactly one of --shapenet ROOT and --meshes LIBRARY" in both.output
+    sheet = runner.invoke(app, ["meshes", "sheet", "--data", str(out), "--out", str(tmp_path / "s.png"), "--columns", "2", "--rows", "1", "--tile", "32", "--palette"])
+    assert sheet.exit_code == 0, sheet.output
+    assert Image.open(tmp_path / "s.png").size == (2 * 34 + 2, 34 + 2)
+    synth_cfg = SynthConfig(size=48, objects_per_category=2, categories=("chair",))
+    synthesize(tmp_path / "synth48", dataclasses_replace_views(synth_cfg, 2))
+    bad = runner.invoke(app, ["meshes", "mix", "--synth", str(tmp_path / "synth48"), "--real", str(out), "--out", str(tmp_path / "m")])
+    assert bad.exit_code == 2 and "size differs" in bad.output
+
+
+def dataclasses_replace_views(cfg: SynthConfig, views: int) -> SynthConfig:
+    import dataclasses
+
+    return dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, views=views))
