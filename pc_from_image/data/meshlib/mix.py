@@ -7,8 +7,9 @@ and p procedural objects available and real share s: all r real objects and roun
 procedural ones are taken, or, when that many procedural objects are missing, all p procedural
 and round(p s / (1 - s)) real ones; the objects taken are the first by the seeded hash of their
 id, so a larger set extends a smaller mix. Objects keep the split their own set gave them (so a
-real model is still in one split only). A category only one set has is taken whole (no ratio
-can be met; the manifest's mix block shows the counts).
+real model is still in one split only). A category and split that only one set has objects of
+is taken whole from that set (no ratio can be met, and val / test stay non-empty; the manifest's
+mix block shows the counts).
 """
 
 from __future__ import annotations
