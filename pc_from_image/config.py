@@ -84,7 +84,7 @@ class CompletionConfig:
     num_points: int = 1024  # N = m * u^2 output points
     folding_hidden: tuple[int, ...] = (512, 512)  # hidden widths of each of the two folding MLPs
     patch_scale: float = 0.05  # half-extent of the fixed 2D patch grid, in object units
-    keypoint_pool: float = 1.0  # > 1: farthest-point sampling of the m key points among the pool*m most confident cells; 1 = the m most confident
+    keypoint_pool: float = 1.0  # > 1: farthest-point sampling of the m key points among the confident cells (logit > 0), at most pool*m; 1 = the m most confident
     fold: bool = True  # False: no folding decoder, the m key points (grid + delta) are the output (needs patch_u = 1)
     max_encoded_points: int = 0  # nearest-neighbour search of the encoding among at most this many evenly spaced partial points; 0 = all
 
@@ -258,13 +258,13 @@ PRESETS: dict[str, ModelConfig] = {
         pcn=PCNConfig(width=0.5),
         psgn=PSGNConfig(width=0.5),
     ),
-    # The cpu preset with an output head that does not waste points: the 1024 most confident cells'
-    # coarse points (grid + delta) are the cloud (no folding), the confidence head learns "this cell
-    # holds surface" (PRESET_LOSS_SETTINGS), and a quarter-width depth network, 3x cheaper per
-    # sample, so that it sees many more samples in the same CPU time (docs/model.md).
+    # The cpu preset with an output head that does not waste points: 1024 coarse points (grid +
+    # delta) of confident cells, spread by farthest-point sampling, are the cloud (no folding); the
+    # confidence head learns "this cell holds surface" (PRESET_LOSS_SETTINGS); and a quarter-width
+    # depth network, 3x cheaper per sample, sees more samples in the same CPU time (docs/model.md).
     "cpu-surface": ModelConfig(
         depth=DepthNetConfig(input_size=128, width=0.25),
-        completion=CompletionConfig(grid_k=32, width=0.5, num_keypoints=1024, patch_u=1, num_points=1024, fold=False),
+        completion=CompletionConfig(grid_k=32, width=0.5, num_keypoints=1024, patch_u=1, num_points=1024, fold=False, keypoint_pool=2.0),
         pcn=PCNConfig(width=0.5),
         psgn=PSGNConfig(width=0.5),
     ),

@@ -68,17 +68,20 @@ def farthest_point_order(points: np.ndarray, m: int) -> np.ndarray:
 def select_spread_keypoints(
     coarse: torch.Tensor, confidence: torch.Tensor, m: int, pool: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """m key points spread over the surface: farthest-point sampling among the ``pool`` most
-    confident coarse points (pool >= m), so that a confident region cannot take every point.
+    """m key points spread over the surface: farthest-point sampling among the confident cells
+    (logit > 0), at most ``pool`` of them (the most confident), so that a confident region cannot
+    take every point. A cloud with at most m confident cells takes its m most confident cells, as
+    select_keypoints: FPS among unconfident cells would seek the outliers.
 
-    coarse: (B, K, 3), confidence: (B, K) -> (keypoints (B, m, 3), index (B, m) int64), in FPS
-    order. As in select_keypoints, the index carries no gradient and the points do.
+    coarse: (B, K, 3), confidence: (B, K) logits -> (keypoints (B, m, 3), index (B, m) int64). As
+    in select_keypoints, the index carries no gradient and the points do.
     """
     if not m <= pool <= coarse.shape[1]:
         raise ValueError(f"pool must be in [m={m}, K={coarse.shape[1]}], got {pool}")
     _, cand = select_keypoints(coarse, confidence, pool)
+    confident = (confidence.detach() > 0).sum(1).clamp(min=m, max=pool).tolist()
     pts = coarse.detach().gather(1, cand[..., None].expand(-1, -1, 3)).to("cpu", torch.float64).numpy()
-    order = np.stack([farthest_point_order(p, m) for p in pts])
+    order = np.stack([farthest_point_order(p[:n], m) if n > m else np.arange(m) for p, n in zip(pts, confident)])
     index = cand.gather(1, torch.from_numpy(order).to(cand.device))
     return coarse.gather(1, index[..., None].expand(-1, -1, 3)), index
 

@@ -106,6 +106,11 @@ def check_model_config(ckpt: dict[str, Any], model_cfg: ModelConfig, path: str |
         )
 
 
+# Config fields that shape no weight (how key points are picked): a sub-network trained with one
+# value starts a run with another.
+WEIGHTLESS = ("completion.keypoint_pool",)
+
+
 def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig) -> tuple[list[str], dict[str, list[str]]]:
     """Which sub-networks of a checkpoint fit a network of ``kind`` built from ``model_cfg``.
 
@@ -120,6 +125,7 @@ def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig)
     bad: dict[str, list[str]] = {}
     for name, sections in COMPONENTS[kind].items():
         diff = [d for s in sections for d in config_differences(stored.get(s), wanted.get(s), s)]
+        diff = [d for d in diff if not d.startswith(tuple(f"{w} (" for w in WEIGHTLESS))]
         if diff:
             bad[name] = diff
         else:

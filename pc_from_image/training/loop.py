@@ -278,7 +278,7 @@ class _Run:
         self.resumed = self._resume_checkpoint()
         self.model_cfg = self._model_config()
         self.kind = model_kind(cfg.stage)
-        self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights, cfg.preset)
+        self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights, getattr(cfg, "preset", None))
         paths = [cfg.init_from] if isinstance(cfg.init_from, str) else list(cfg.init_from or [])
         inits = [self._check_init_from(Path(p)) for p in paths] if self.resumed is None else []
         seed_everything(cfg.seed)

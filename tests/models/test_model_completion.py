@@ -119,6 +119,10 @@ def test_spread_keypoints_cover_two_clusters_that_top_m_does_not(make_config):
     coarse = torch.cat([torch.randn(1, 20, 3) * 0.01, torch.randn(1, 20, 3) * 0.01 + 1.0], dim=1).requires_grad_(True)
     conf = torch.cat([torch.full((1, 20), 2.0), torch.full((1, 20), 1.0)], dim=1)
     _, top = select_keypoints(coarse, conf, 10)
+    # with only 10 confident cells (logit > 0), FPS is not used: the unconfident ones are outliers
+    few = torch.where(torch.arange(40) < 10, 1.0, -1.0)[None]
+    _, idx_few = select_spread_keypoints(coarse, few, 10, 40)
+    assert sorted(idx_few[0].tolist()) == list(range(10))
     assert bool((top < 20).all())
     kp, idx = select_spread_keypoints(coarse, conf, 10, 40)
     assert bool((idx < 20).any()) and bool((idx >= 20).any())

@@ -101,6 +101,11 @@ def test_matching_components(depth_run, tiny_overrides):
     assert ok == ["depth_net"] and bad["completion"] == ["completion_kind ('grid' vs 'pcn')"]
     ok, bad = matching_components(ckpt, "psgn", same)
     assert ok == [] and "model kind" in bad[""][0]
+    # how key points are picked shapes no weight: it may differ; a weight-shaping field may not
+    spread = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "completion.keypoint_pool": 2.0}))
+    assert matching_components(ckpt, "pipeline", spread) == (["depth_net", "completion"], {})
+    wider = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "completion.width": 0.125}))
+    assert matching_components(ckpt, "pipeline", wider)[0] == ["depth_net"]
 
 
 def test_config_differences():
