@@ -168,6 +168,12 @@ def labelled_samples(
     )
 
 
+def _batch_len(batch: dict[str, Any]) -> int:
+    """Samples in a collated batch: the leading size of its first tensor (batches of different
+    sources carry different keys: photos, cached encodings)."""
+    return int(next(v for v in batch.values() if isinstance(v, torch.Tensor)).shape[0])
+
+
 def _stored_points(data: str | Path) -> int:
     """GT surface samples stored per object in a `pcfi synth` data set (its manifest's gt_points)."""
     return int(json.loads((Path(data) / "manifest.json").read_text())["gt_points"])
@@ -445,7 +451,7 @@ class _Run:
                 with autocast(self.device, self.use_amp):
                     outputs = self.forward(batch)
                 total, parts = stage_loss(as_float32(outputs), batch, self.weights)
-                b = int(batch["category"].shape[0])
+                b = _batch_len(batch)
                 for k, v in {"total": total.detach(), **parts}.items():
                     sums[k] = sums.get(k, 0.0) + float(v) * b
                 n += b
