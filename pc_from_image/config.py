@@ -259,11 +259,11 @@ PRESETS: dict[str, ModelConfig] = {
         psgn=PSGNConfig(width=0.5),
     ),
     # The cpu preset with an output head that does not waste points: 1024 coarse points (grid +
-    # delta) of confident cells, spread by farthest-point sampling, are the cloud (no folding); the
-    # confidence head learns "this cell holds surface" (PRESET_LOSS_SETTINGS); and a quarter-width
-    # depth network, 3x cheaper per sample, sees more samples in the same CPU time (docs/model.md).
+    # delta) of confident cells, spread by farthest-point sampling, are the cloud (no folding), and
+    # the confidence head learns "this cell holds surface" (PRESET_LOSS_SETTINGS). The depth network
+    # is the cpu preset's, so a cpu checkpoint's depth network starts it (docs/model.md).
     "cpu-surface": ModelConfig(
-        depth=DepthNetConfig(input_size=128, width=0.25),
+        depth=DepthNetConfig(input_size=128, width=0.5),
         completion=CompletionConfig(grid_k=32, width=0.5, num_keypoints=1024, patch_u=1, num_points=1024, fold=False, keypoint_pool=2.0),
         pcn=PCNConfig(width=0.5),
         psgn=PSGNConfig(width=0.5),
