@@ -120,7 +120,14 @@ def test_limit_takes_evenly_spaced_views(evaluated, weights, eval_data, fast_opt
     full = next(m for m in evaluated.methods if m.stage == "joint").samples
     a, b = res.methods
     assert [r["name"] for r in a.samples] == ["chair-00000/view00", "table-00000/view02"]  # first and last view
-    assert a.samples == [full[0], full[5]]
+    # Other batches give the convolutions other shapes, which moves float results in the last digits.
+    for got, want in zip(a.samples, [full[0], full[5]]):
+        assert got.keys() == want.keys()
+        for key, value in want.items():
+            if isinstance(value, float):
+                assert got[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+            else:
+                assert got[key] == value, key
     assert b.name == a.name + " #2"  # the same file twice: two rows, told apart
 
 
