@@ -32,7 +32,7 @@ class TrainConfig:
     preset: str = "cpu"  # model preset name (pc_from_image.config.PRESETS)
     overrides: dict[str, Any] = field(default_factory=dict)  # dotted model-config keys -> value, e.g. depth.width
     categories: tuple[str, ...] = ()  # categories to train on; empty = all in the data set
-    steps: int = 1000  # optimizer steps to reach (a resumed run continues up to this step)
+    steps: int = 1000  # optimizer steps to reach (a resumed run continues up to this step); 0 = validate and save the starting network (e.g. --init-from checkpoints combined)
     batch_size: int = 8  # samples per step per process (global batch = batch_size x world size)
     lr: float = 1e-4  # Adam learning rate (peak, after warm-up)
     lr_schedule: str = "constant"  # constant | cosine (decays to 0 at `steps`)
@@ -64,7 +64,9 @@ class TrainConfig:
             raise ValueError("data: a data set folder is required")
         if not self.out:
             raise ValueError("out: a run folder is required")
-        for name in ("steps", "batch_size", "gt_points", "log_every"):
+        if int(self.steps) < 0:
+            raise ValueError(f"steps must be >= 0 (0 = save the starting network), got {self.steps}")
+        for name in ("batch_size", "gt_points", "log_every"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         for name in ("eval_every", "val_items", "num_workers", "warmup_steps"):

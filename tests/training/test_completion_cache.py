@@ -95,3 +95,21 @@ def test_completion_stage_trains_from_the_cache(tiny_data, tiny_overrides, tmp_p
     assert end and "chamfer" in json.dumps(end[-1])
     with pytest.raises(ValueError, match="completion_cache is for stage completion"):
         TrainConfig(stage="joint", data="d", out="o", completion_cache="c").validate()
+
+
+def test_zero_steps_combine_two_stages_into_one_checkpoint_unchanged(tiny_data, tiny_overrides, tmp_path):
+    """--steps 0 saves the network --init-from built, without an update (BatchNorm statistics included)."""
+    from pc_from_image.training.checkpoint import load_checkpoint
+
+    common = dict(data=str(tiny_data), overrides=tiny_overrides, batch_size=2, lr=1e-3, eval_every=0, progress=False, gt_points=64)
+    train(TrainConfig(stage="depth", out=str(tmp_path / "d"), steps=2, **common))
+    train(TrainConfig(stage="completion", out=str(tmp_path / "c"), steps=2, **common))
+    both = train(TrainConfig(stage="joint", out=str(tmp_path / "j"), steps=0,
+                             init_from=[str(tmp_path / "d" / "last.pt"), str(tmp_path / "c" / "last.pt")], **common))
+    assert both.step == 0
+    joint = load_checkpoint(tmp_path / "j" / "last.pt")["model"]
+    for part in ("d", "c"):
+        src = load_checkpoint(tmp_path / part / "last.pt")["model"]
+        prefix = "depth_net." if part == "d" else "completion."
+        keys = [k for k in src if k.startswith(prefix)]
+        assert keys and all(torch.equal(joint[k], src[k]) for k in keys)

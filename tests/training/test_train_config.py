@@ -45,7 +45,7 @@ def test_every_field_has_a_one_line_doc_and_a_cli_option():
     "field,value,match",
     [
         ("stage", "fit", "stage must be one of"),
-        ("steps", 0, "steps must be >= 1"),
+        ("steps", -1, "steps must be >= 0"),
         ("lr", 0.0, "lr must be > 0"),
         ("device", "tpu", "device must be one of"),
         ("preload", "ram", "preload must be one of"),
