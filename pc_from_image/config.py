@@ -251,7 +251,7 @@ PRESETS: dict[str, ModelConfig] = {
         depth=DepthNetConfig(input_size=224, width=1.0),
         completion=CompletionConfig(grid_k=32, width=1.0, num_keypoints=256, patch_u=2, num_points=1024),
     ),
-    # Trains in hours on 2 CPU cores (see DESIGN.md timings): 128 crops, half-width nets, same k and N.
+    # Trains in hours on 2 CPU cores (docs/model.md, docs/training.md): 128 crops, half-width nets, same k and N.
     "cpu": ModelConfig(
         depth=DepthNetConfig(input_size=128, width=0.5),
         completion=CompletionConfig(grid_k=32, width=0.5, num_keypoints=256, patch_u=2, num_points=1024),

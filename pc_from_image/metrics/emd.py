@@ -17,7 +17,7 @@ procedural shapes: mean 5.3 %, worst 13.5 %) at 19 ms against 53 ms for the exac
 the bound as <= 20 % (tests check it).
 Alternatives measured and rejected: a vectorised torch auction with epsilon-scaling is accurate
 (< 1e-4 relative) but needs thousands of bidding rounds, 5-8x slower than exact on this CPU;
-Sinkhorn is 5-10x slower (DESIGN.md); scipy's sparse LAPJVsp on k-NN graphs is no faster.
+Sinkhorn is 5-10x slower (docs/metrics.md); scipy's sparse LAPJVsp on k-NN graphs is no faster.
 """
 
 from __future__ import annotations
