@@ -7,14 +7,6 @@ import sys
 import typer
 
 
-class UserError(Exception):
-    """An error caused by the user's input; printed as one line with a non-zero exit code."""
-
-    def __init__(self, message: str, exit_code: int = 2) -> None:
-        super().__init__(message)
-        self.exit_code = exit_code
-
-
 def fail(message: str, exit_code: int = 2) -> "typer.Exit":
     """Print `error: message` on stderr and return the Exit to raise."""
     print(f"error: {message}", file=sys.stderr)
