@@ -125,3 +125,11 @@ def test_curves_reads_samples_seen_and_flat_plane_matches_a_loop(tmp_path):
         med = float(torch.tensor(rel).median())
         errs += [abs(v - med) for v in rel]
     assert len(errs) > 0 and abs(flat_plane_mae(str(data), 0, "test") - sum(errs) / len(errs)) < 1e-6
+
+
+def test_depth_error_of_the_flat_plane_has_no_shape_term_left_but_its_own(tmp_path):
+    from bench.ablations.depth_error import depth_errors
+
+    data = make_eval_data(tmp_path / "data")
+    flat = depth_errors(None, str(data), "test", 0)
+    assert flat["mae"] > 0 and flat["mae"] == pytest.approx(flat["shape"])  # its median is the truth's
