@@ -11,7 +11,7 @@ from pc_from_image.cli.errors import fail
 
 def export(
     src: Path = typer.Argument(..., help="Checkpoint written by `pcfi train` / `pcfi finetune`."),
-    out: Path = typer.Option(..., "--out", help="Release file to write (e.g. weights/pcfi-cpu-synth13.pt)."),
+    out: Path = typer.Option(..., "--out", help="Release file to write (e.g. weights/pcfi-cpu-surface-synth13.pt)."),
     dtype: str = typer.Option("float16", "--dtype", help="float16 | bfloat16 | float32 storage of the weights."),
 ) -> None:
     """Strip training state from a checkpoint and store its weights compactly, for shipping."""

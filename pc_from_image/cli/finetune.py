@@ -21,7 +21,7 @@ def _weights(items: list[str]) -> dict:
 
 def finetune(
     data: str = typer.Option(..., "--data", metavar="KIND:PATH", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks) or synth:DIR.", show_default=False),
-    weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped weights/pcfi-cpu-synth13.pt; not needed with --resume).", show_default=False),
+    weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped weights/pcfi-cpu-surface-synth13.pt; not needed with --resume).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     steps: int = typer.Option(200, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),
     batch_size: int = typer.Option(4, "--batch-size", help="Images per step per process."),

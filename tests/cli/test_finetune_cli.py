@@ -21,4 +21,4 @@ def test_help_names_the_default_terms():
     assert res.exit_code == 0
     text = "".join(res.stdout.split())  # click may wrap at a hyphen
     assert "silhouettetermsL_p+coverage" in text and "L_dandL_p" not in text
-    assert "default$PCFI_WEIGHTS,elsetheshippedweights/pcfi-cpu-synth13.pt" in text
+    assert "default$PCFI_WEIGHTS,elsetheshippedweights/pcfi-cpu-surface-synth13.pt" in text

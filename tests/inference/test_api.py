@@ -193,7 +193,7 @@ def test_readme_python_examples_run(tmp_path):
 
     blocks = _python_blocks((REPO / "README.md").read_text())
     assert len(blocks) >= 2  # the first lines and the Python section
-    if not (REPO / "weights" / "pcfi-cpu-synth13.pt").is_file():
+    if not (REPO / "weights" / "pcfi-cpu-surface-synth13.pt").is_file():
         pytest.skip("the shipped weights are not in this checkout")
     (tmp_path / "examples").symlink_to(REPO / "examples")  # the examples' relative paths; outputs stay out of the repo
     env = {k: v for k, v in os.environ.items() if k != "PCFI_WEIGHTS"}
