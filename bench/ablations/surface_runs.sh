@@ -19,3 +19,12 @@ $P train --stage completion --data $D --out runs/comp-surface --preset cpu-surfa
   --completion-cache data_out/ccache --cache-views 4 --steps 8000 --batch-size 8 --lr 5e-4 --lr-schedule cosine \
   --warmup-steps 100 --eval-every 500 --val-items 257 --checkpoint-every-s 180 --max-minutes 80 --no-progress
 wait
+
+# The two stages combined, unchanged (--steps 0), with the cpu-surface preset's key-point spreading (pool 2):
+$P train --stage joint --data $D --out runs/surface-start --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/depth-q25/best.pt --init-from runs/comp-surface/best.pt --steps 0 --val-items 200 --preload lazy --no-progress
+# Joint fine-tune, end to end with L_d + L_p (and L1 depth), started from the combination:
+$P train --stage joint --data $D --out runs/joint-surface --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/surface-start/last.pt --steps 1500 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 \
+  --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 300 --val-items 200 \
+  --max-minutes 30 --checkpoint-every-s 180 --no-progress
