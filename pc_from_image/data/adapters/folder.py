@@ -133,7 +133,8 @@ class FolderDataset(Dataset):
                 f"or an alpha channel): {listed}{more}"
             )
             if self.config.missing_mask == "error":
-                raise ValueError(msg + " (FolderConfig.missing_mask='skip' skips them)")
+                # The fix a command-line user can apply; Python callers also have missing_mask="skip".
+                raise ValueError(msg + "; add a mask for each, or move them out of the folder")
             warnings.warn(msg + "; skipped", stacklevel=2)
         if not entries:
             raise ValueError(f"{self.root}: no photo with a mask found")
