@@ -599,8 +599,9 @@ def test_apply_orientation_matches_pillow_on_files(tmp_path):
 
 def test_folder_requires_masks_and_lists_the_unmasked(folder):
     save(photo(l_mask(40, 30)), folder / "nomask.jpg")
-    with pytest.raises(ValueError, match="nomask.jpg"):
+    with pytest.raises(ValueError, match="nomask.jpg.*add a mask for each, or move them out of the folder") as err:
         FolderDataset(folder)
+    assert "FolderConfig" not in str(err.value)  # no knob a command-line user cannot set
     with pytest.warns(UserWarning, match="nomask.jpg"):
         ds = FolderDataset(folder, FolderConfig(missing_mask="skip"))
     assert [e.image.relative_to(folder).as_posix() for e in ds.entries] == [
