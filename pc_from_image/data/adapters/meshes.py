@@ -26,6 +26,22 @@ class PartMesh:
     part_names: list[str]
 
 
+def scene_triangle_geometries(path: Path, **load_options) -> list[trimesh.Trimesh]:
+    """The triangle geometries of a model file, scene transforms applied, ordered by geometry name
+    (ties: file order) so that part ids do not depend on dict order. Lines, points and empty
+    geometries are dropped. load_options go to ``trimesh.load``. A file trimesh cannot read, or one
+    without a triangle, is a ValueError naming it."""
+    try:
+        scene = trimesh.load(path, force="scene", **load_options)
+    except Exception as exc:  # noqa: BLE001 - trimesh raises many types for broken files
+        raise ValueError(f"{path}: trimesh cannot read it ({type(exc).__name__}: {exc})") from None
+    geoms = [g for g in scene.dump(concatenate=False) if isinstance(g, trimesh.Trimesh) and len(g.faces)]
+    if not geoms:
+        raise ValueError(f"{path}: the file holds no triangles")
+    order = sorted(range(len(geoms)), key=lambda i: (str(geoms[i].metadata.get("name", "")), i))
+    return [geoms[i] for i in order]
+
+
 def load_part_mesh(path: str | Path, part_split: str = "material") -> PartMesh:
     """Load a mesh file; part ids from its material groups ("material"), `o` objects ("object"),
     `g` groups ("group") or a single part ("none").
@@ -39,21 +55,9 @@ def load_part_mesh(path: str | Path, part_split: str = "material") -> PartMesh:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such mesh file")
-    try:
-        scene = trimesh.load(
-            path,
-            force="scene",
-            skip_materials=True,
-            split_objects=part_split == "object",
-            split_groups=part_split == "group",
-        )
-    except Exception as exc:  # noqa: BLE001 - trimesh raises many types for broken files
-        raise ValueError(f"{path}: trimesh cannot read it ({type(exc).__name__}: {exc})") from None
-    geoms = [g for g in scene.dump(concatenate=False) if isinstance(g, trimesh.Trimesh) and len(g.faces)]
-    if not geoms:
-        raise ValueError(f"{path}: the file holds no triangles")
-    order = sorted(range(len(geoms)), key=lambda i: (str(geoms[i].metadata.get("name", "")), i))
-    geoms = [geoms[i] for i in order]
+    geoms = scene_triangle_geometries(
+        path, skip_materials=True, split_objects=part_split == "object", split_groups=part_split == "group"
+    )
     if part_split == "none":
         names = ["mesh"]
         ids = np.zeros(sum(len(g.faces) for g in geoms), dtype=np.int64)

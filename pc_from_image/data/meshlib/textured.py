@@ -15,23 +15,15 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from pc_from_image.data.adapters.meshes import scene_triangle_geometries
 from pc_from_image.data.shapes.bounding_sphere import normalise_vertices
 
 
 def load_geometries(path: Path, file_type: str | None = None) -> list[trimesh.Trimesh]:
     """The triangle geometries of a model file with their scene transforms applied (lines, points
     and empty geometries dropped; ordered by name so part ids do not depend on dict order)."""
-    try:
-        scene = trimesh.load(path, force="scene", file_type=file_type)
-    except Exception as exc:  # noqa: BLE001 - trimesh raises many types for broken files
-        raise ValueError(f"{path}: trimesh cannot read it ({type(exc).__name__}: {exc})") from None
-    geoms = [g for g in scene.dump(concatenate=False) if isinstance(g, trimesh.Trimesh) and len(g.faces)]
-    if not geoms:
-        raise ValueError(f"{path}: the file holds no triangles")
-    order = sorted(range(len(geoms)), key=lambda i: (str(geoms[i].metadata.get("name", "")), i))
     out = []
-    for i in order:
-        g = geoms[i]
+    for g in scene_triangle_geometries(path, file_type=file_type):
         g.remove_unreferenced_vertices()  # unused vertices must not widen the bounding sphere
         if not np.all(np.isfinite(g.vertices)):
             raise ValueError(f"{path}: vertices contain NaN or inf")
