@@ -12,23 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
-from typer.testing import CliRunner
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "inference"))
 
 from inference_helpers import TINY_N, l_shape_photo, make_checkpoint, save_pair, tiny_config  # noqa: E402
-from pc_from_image.cli.app import app  # noqa: E402
-
-runner = CliRunner(env={"COLUMNS": "200", "PCFI_WEIGHTS": ""})
-
-
-@pytest.fixture(scope="module")
-def weights(tmp_path_factory) -> Path:
-    return make_checkpoint(tmp_path_factory.mktemp("w") / "tiny.pt")
-
-
-def _run(*args, **kw):
-    return runner.invoke(app, ["reconstruct", *map(str, args)], **kw)
+from reconstruct_cli import run_reconstruct as _run  # noqa: E402
+from reconstruct_cli import weights  # noqa: E402,F401  (the module-scoped tiny checkpoint fixture)
 
 
 def _errors(res) -> list[str]:

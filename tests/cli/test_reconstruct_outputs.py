@@ -14,19 +14,10 @@ from typer.testing import CliRunner
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "inference"))
 
-from inference_helpers import TINY_N, l_shape_photo, make_checkpoint, save_pair  # noqa: E402
+from inference_helpers import TINY_N, l_shape_photo, save_pair  # noqa: E402
 from pc_from_image.cli.app import app  # noqa: E402
-
-runner = CliRunner(env={"COLUMNS": "200", "PCFI_WEIGHTS": ""})
-
-
-@pytest.fixture(scope="module")
-def weights(tmp_path_factory) -> Path:
-    return make_checkpoint(tmp_path_factory.mktemp("w") / "tiny.pt")
-
-
-def _run(*args, **kw):
-    return runner.invoke(app, ["reconstruct", *map(str, args)], **kw)
+from reconstruct_cli import run_reconstruct as _run  # noqa: E402
+from reconstruct_cli import weights  # noqa: E402,F401  (the module-scoped tiny checkpoint fixture)
 
 
 def test_glb_is_a_coloured_point_cloud_trimesh_reads_back(tmp_path, weights):
