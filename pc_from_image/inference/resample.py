@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pc_from_image.geometry.sampling import farthest_point_order
+
 METHODS = ("fps", "random")
 
 
@@ -33,14 +35,7 @@ def farthest_point_indices(points: np.ndarray, n: int, seed: int | None = None) 
         start = int(np.argmax(((pts - pts.mean(axis=0)) ** 2).sum(axis=1)))
     else:
         start = int(np.random.default_rng(seed).integers(len(pts)))
-    chosen = np.empty(int(n), dtype=np.int64)
-    chosen[0] = start
-    dist = ((pts - pts[start]) ** 2).sum(axis=1)
-    for i in range(1, int(n)):
-        nxt = int(np.argmax(dist))
-        chosen[i] = nxt
-        dist = np.minimum(dist, ((pts - pts[nxt]) ** 2).sum(axis=1))
-    return chosen
+    return farthest_point_order(pts, int(n), start)
 
 
 def random_indices(points: np.ndarray, n: int, seed: int = 0) -> np.ndarray:

@@ -26,6 +26,7 @@ from torch import nn
 
 from pc_from_image.config import CompletionConfig, scaled
 from pc_from_image.encoding.bps import grid_points, grid_to_volume, volume_to_grid
+from pc_from_image.geometry.sampling import farthest_point_order
 from pc_from_image.models.blocks import conv_block
 from pc_from_image.models.folding import FoldingDecoder
 
@@ -45,24 +46,6 @@ def select_keypoints(coarse: torch.Tensor, confidence: torch.Tensor, m: int) -> 
     index = torch.sort(confidence.detach(), dim=1, descending=True, stable=True).indices[:, :m]
     keypoints = coarse.gather(1, index[..., None].expand(-1, -1, 3))
     return keypoints, index
-
-
-def farthest_point_order(points: np.ndarray, m: int) -> np.ndarray:
-    """Greedy farthest-point sampling: (P, 3) -> (m,) indices, starting at row 0 (the most
-    confident candidate); each next pick maximises the distance to those already picked
-    (ties: the lower row). m <= P."""
-    if points.ndim != 2 or points.shape[1] != 3:
-        raise ValueError(f"points must be (P, 3), got {points.shape}")
-    if not 0 < m <= points.shape[0]:
-        raise ValueError(f"m must be in [1, {points.shape[0]}], got {m}")
-    picked = np.empty(m, np.int64)
-    picked[0] = 0
-    d2 = ((points - points[0]) ** 2).sum(1)
-    for i in range(1, m):
-        j = int(np.argmax(d2))
-        picked[i] = j
-        d2 = np.minimum(d2, ((points - points[j]) ** 2).sum(1))
-    return picked
 
 
 def select_spread_keypoints(

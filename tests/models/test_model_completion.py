@@ -100,7 +100,7 @@ def test_folding_patches_belong_to_their_keypoint():
 
 
 def test_farthest_point_order_matches_brute_force():
-    from pc_from_image.models.completion import farthest_point_order
+    from pc_from_image.geometry.sampling import farthest_point_order
 
     rng = np.random.default_rng(0)
     pts = rng.normal(size=(30, 3))
