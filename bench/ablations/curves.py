@@ -44,19 +44,9 @@ def read_curve(run: Path, metric: str) -> list[tuple[int, float]]:
 def flat_plane_mae(data: str, val_items: int, split: str = "val") -> float:
     """Pixel-pooled MAE of a per-view median plane on ``val_items`` evenly spaced views of the
     split (0 = all; pooled over pixels like the depth_l1 validation term)."""
-    from pc_from_image.config import get_preset
-    from pc_from_image.data.dataset import SynthDataset
-    from pc_from_image.training.loop import evenly_spaced
-    from pc_from_image.training.samples import TrainingSamples
+    from bench.ablations.depth_error import depth_errors
 
-    samples = TrainingSamples(SynthDataset(data, split, preload=False, n_points=1), get_preset("cpu"))
-    total, count = 0.0, 0
-    for i in evenly_spaced(len(samples), val_items):
-        item = samples[i]
-        rel = item["gt_depth_rel"][item["mask"]]
-        total += float((rel - rel.median()).abs().sum())
-        count += int(rel.numel())
-    return total / max(count, 1)
+    return depth_errors(None, data, split, val_items)["mae"]
 
 
 def main() -> None:

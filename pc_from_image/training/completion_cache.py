@@ -90,11 +90,9 @@ def build_split(
     shapes = {"encoding": (n, k3, 3), "delta": (n, k3, 3), "points": (n, spec.points, 3)}
     mode = "r+" if done else "w+"
     arrays = {name: np.lib.format.open_memmap(folder / f"{name}.npy", mode=mode, dtype=np.float16, shape=shapes[name]) for name in _ARRAYS}
-    cats = np.empty(n, np.int64)
     for i in range(done, n, chunk):
         for j in range(i, min(i + chunk, n)):
             item = samples[int(index[j])]
-            cats[j] = int(item["category"])
             partial, valid = backproject_object(item["gt_depth_rel"][None, 0], item["mask"][None, 0], item["K"][None], item["gt_center"][None])
             enc = bps_encode(partial, spec.grid_k, valid, workers=1, max_points=spec.max_encoded_points)
             dense = item["gt_points"][None]
