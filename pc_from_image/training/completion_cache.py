@@ -1,6 +1,8 @@
-"""Cached inputs of the completion stage: grid encodings of ground-truth partial clouds and grid targets.
+"""Cached inputs of the completion stage: grid encodings of partial clouds and grid targets.
 
-The completion stage trains on partial clouds back-projected from ground-truth depth. Their BPS
+The completion stage trains on partial clouds back-projected from ground-truth depth, or, with
+``CacheSpec.depth_from``, from the depth and centre a frozen trained depth network predicts (the
+inputs the completion meets in the full pipeline, errors included). Their BPS
 encoding and the grid-head targets of the complete cloud are deterministic per view, and
 computing them cost more than the 3D CNN's step (0.75 s + 0.59 s of a 2.5 s batch of 8, measured
 on the first shipped model). A cache computes them once and stores them as memory-mapped arrays,
@@ -8,7 +10,7 @@ so a completion step is the network and its losses only.
 
 Layout of one split folder (V cached views, k^3 grid cells, P Chamfer points):
 
-    encoding.npy (V, k^3, 3) float16   BPS encoding of the GT partial cloud (view object frame)
+    encoding.npy (V, k^3, 3) float16   BPS encoding of the partial cloud (view object frame)
     delta.npy    (V, k^3, 3) float16   BPS encoding of the GT complete cloud (the delta target;
                                        the confidence target is a function of it)
     points.npy   (V, P, 3) float16     GT surface samples for the Chamfer terms
@@ -52,6 +54,7 @@ class CacheSpec:
     points: int  # GT samples stored per view for the Chamfer terms
     max_encoded_points: int  # as CompletionConfig.max_encoded_points (0 = every partial point)
     input_size: int  # S of the depth maps that are back-projected (the model's input size)
+    depth_from: str = ""  # checkpoint whose depth network (eval mode) predicts the partial clouds; "" = ground-truth depth and centre
 
 
 def picked_views(n_objects: int, views: int, per_object: int) -> np.ndarray:
@@ -82,7 +85,7 @@ def build_split(
     done = 0
     if meta_path.exists():
         meta = json.loads(meta_path.read_text())
-        if meta.get("spec") != asdict(spec):
+        if not _same_spec(meta.get("spec"), spec):
             raise ValueError(
                 f"{folder} holds a completion cache of {meta.get('spec')}, not {asdict(spec)}; delete it or pick another folder"
             )
@@ -90,10 +93,11 @@ def build_split(
     shapes = {"encoding": (n, k3, 3), "delta": (n, k3, 3), "points": (n, spec.points, 3)}
     mode = "r+" if done else "w+"
     arrays = {name: np.lib.format.open_memmap(folder / f"{name}.npy", mode=mode, dtype=np.float16, shape=shapes[name]) for name in _ARRAYS}
+    depth_net = _frozen_depth_net(spec) if spec.depth_from else None
     for i in range(done, n, chunk):
         for j in range(i, min(i + chunk, n)):
             item = samples[int(index[j])]
-            partial, valid = backproject_object(item["gt_depth_rel"][None, 0], item["mask"][None, 0], item["K"][None], item["gt_center"][None])
+            partial, valid = _partial(item, depth_net, spec.input_size)
             enc = bps_encode(partial, spec.grid_k, valid, workers=1, max_points=spec.max_encoded_points)
             dense = item["gt_points"][None]
             delta = bps_encode(dense, spec.grid_k, None, workers=1)
@@ -114,6 +118,38 @@ def build_split(
     return folder
 
 
+def _frozen_depth_net(spec: CacheSpec) -> torch.nn.Module:
+    """The depth network of the checkpoint ``spec.depth_from``, eval mode (a CheckpointError names a bad file)."""
+    from pc_from_image.models.build import load_model
+
+    model, _ = load_model(spec.depth_from)
+    size = model.config.depth.input_size
+    if size != spec.input_size:
+        raise ValueError(f"{spec.depth_from}: its depth network takes {size}x{size} images, this cache {spec.input_size}; use a checkpoint of the same preset")
+    return model.depth_net.eval()
+
+
+@torch.no_grad()
+def _partial(item: dict[str, torch.Tensor], depth_net: torch.nn.Module | None, size: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(partial (1, S*S, 3), valid (1, S*S)) of one training sample: from its ground-truth depth and
+    centre, or from what ``depth_net`` predicts for its image and mask."""
+    from pc_from_image.models.depth import center_from_code
+
+    mask, K = item["mask"][None], item["K"][None]
+    if depth_net is None:
+        return backproject_object(item["gt_depth_rel"][None, 0], mask[:, 0], K, item["gt_center"][None])
+    depth, code = depth_net(item["image"][None], mask.float())
+    return backproject_object(depth[:, 0], mask[:, 0], K, center_from_code(code, K, size))
+
+
+def _same_spec(stored: dict[str, Any] | None, spec: CacheSpec) -> bool:
+    """True when a meta.json's spec describes ``spec`` (fields added later take their defaults)."""
+    try:
+        return stored is not None and CacheSpec(**stored) == spec
+    except TypeError:
+        return False
+
+
 def _write_meta(path: Path, spec: CacheSpec, done: int, total: int) -> None:
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps({"spec": asdict(spec), "done": done, "views": total}, indent=1))
@@ -126,7 +162,7 @@ def is_complete(folder: Path, spec: CacheSpec) -> bool:
     if not meta_path.exists() or not (folder / "category.npy").exists():
         return False
     meta = json.loads(meta_path.read_text())
-    return meta.get("spec") == asdict(spec) and int(meta["done"]) == int(meta["views"])
+    return _same_spec(meta.get("spec"), spec) and int(meta["done"]) == int(meta["views"])
 
 
 class CachedCompletionSamples(Dataset):

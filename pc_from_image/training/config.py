@@ -50,6 +50,7 @@ class TrainConfig:
     preload: str = "memory"  # memory (decode all now) | memmap (decode once to DATA/cache) | lazy
     completion_cache: str = ""  # stage completion: folder of cached GT-partial encodings and grid targets (built on first use); "" = compute per step
     cache_views: int = 0  # views per train object the completion cache holds, evenly spaced (0 = all)
+    cache_depth_from: str = ""  # checkpoint whose frozen depth network makes the cached partial clouds; "" = ground-truth depth
     device: str = "auto"  # auto (cuda when present) | cpu | cuda
     amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
     init_from: str | list[str] | None = None  # checkpoint(s) of earlier stages whose matching networks start this one (see loop.choose_init_sources)
@@ -88,6 +89,8 @@ class TrainConfig:
             raise ValueError(f"preload must be one of {PRELOADS}, got {self.preload!r}")
         if self.completion_cache and self.stage != "completion":
             raise ValueError(f"completion_cache is for stage completion (cached GT partial clouds), not {self.stage!r}")
+        if self.cache_depth_from and not self.completion_cache:
+            raise ValueError("cache_depth_from names the depth network of a completion cache; give completion_cache too")
         if self.cache_views < 0:
             raise ValueError(f"cache_views must be >= 0 (0 = all views), got {self.cache_views}")
         known = _loss_weight_names()

@@ -386,6 +386,7 @@ class _Run:
                 data=str(cfg.data), split=split, grid_k=self.model_cfg.completion.grid_k, views_per_object=per_object,
                 target_points=min(_stored_points(cfg.data), cc.TARGET_POINTS), points=cfg.gt_points,
                 max_encoded_points=self.model_cfg.completion.max_encoded_points, input_size=self.model_cfg.depth.input_size,
+                depth_from=str(cfg.cache_depth_from),
             )
             folder = root / split
             if self.ctx.is_main and not cc.is_complete(folder, spec):

@@ -13,15 +13,16 @@ from pc_from_image.data.dataset import SynthDataset
 from pc_from_image.encoding.bps import bps_encode
 from pc_from_image.geometry.projection import backproject_object
 from pc_from_image.losses.grid_targets import grid_targets
+from pc_from_image.models.build import load_model
 from pc_from_image.training import completion_cache as cc
 from pc_from_image.training.config import TrainConfig, apply_overrides
 from pc_from_image.training.loop import train
 from pc_from_image.training.samples import TrainingSamples
 
 
-def _spec(data, per_object=0, points=64):
+def _spec(data, per_object=0, points=64, depth_from=""):
     return cc.CacheSpec(data=str(data), split="train", grid_k=16, views_per_object=per_object, target_points=512,
-                        points=points, max_encoded_points=0, input_size=32)
+                        points=points, max_encoded_points=0, input_size=32, depth_from=depth_from)
 
 
 @pytest.fixture(scope="module")
@@ -79,6 +80,40 @@ def test_cache_resumes_and_refuses_another_spec(tiny_data, model_cfg, tmp_path):
         assert np.array_equal(np.load(whole / f"{name}.npy"), np.load(tmp_path / "part" / f"{name}.npy"))
     with pytest.raises(ValueError, match="holds a completion cache"):
         cc.build_split(_spec(tiny_data, points=32), tmp_path / "part", model_cfg)
+
+
+def test_predicted_depth_cache_holds_the_pipelines_own_partial_clouds(tiny_data, tiny_overrides, model_cfg, tmp_path):
+    # A briefly trained depth network, so the prediction is neither the ground truth nor a constant.
+    run = TrainConfig(stage="depth", data=str(tiny_data), out=str(tmp_path / "depth"), overrides=tiny_overrides, steps=2,
+                      batch_size=2, lr=1e-3, eval_every=0, progress=False, gt_points=64)
+    train(run.validate())
+    ckpt = str(tmp_path / "depth" / "last.pt")
+    folder = cc.build_split(_spec(tiny_data, depth_from=ckpt), tmp_path / "pred", model_cfg)
+    gt_folder = cc.build_split(_spec(tiny_data), tmp_path / "gt", model_cfg)
+    cached, gt_cached = cc.CachedCompletionSamples(folder), cc.CachedCompletionSamples(gt_folder)
+    model, _ = load_model(ckpt)
+    samples = TrainingSamples(SynthDataset(tiny_data, "train", preload=False, n_points=512), model_cfg)
+    for i in range(len(cached)):
+        item = samples[i]
+        with torch.no_grad():
+            out = model(item["image"][None], item["mask"][None].float(), item["K"][None])
+        assert torch.allclose(cached[i]["encoding"], out["encoding"][0], atol=1e-3, rtol=0)
+        assert not torch.allclose(cached[i]["encoding"], gt_cached[i]["encoding"], atol=1e-2, rtol=0)
+        # the targets do not depend on where the partial cloud came from
+        assert torch.equal(cached[i]["grid_delta"], gt_cached[i]["grid_delta"])
+    with pytest.raises(ValueError, match="holds a completion cache"):
+        cc.build_split(_spec(tiny_data), folder, model_cfg)
+    with pytest.raises(ValueError, match="give completion_cache too"):
+        TrainConfig(stage="completion", data="d", out="o", cache_depth_from=ckpt).validate()
+
+
+def test_a_cache_written_before_depth_from_existed_still_matches(tiny_data, model_cfg, tmp_path):
+    folder = cc.build_split(_spec(tiny_data), tmp_path / "old", model_cfg)
+    meta = json.loads((folder / cc.META).read_text())
+    del meta["spec"]["depth_from"]
+    (folder / cc.META).write_text(json.dumps(meta))
+    assert cc.is_complete(folder, _spec(tiny_data))
+    assert not cc.is_complete(folder, _spec(tiny_data, depth_from="some.pt"))
 
 
 def test_completion_stage_trains_from_the_cache(tiny_data, tiny_overrides, tmp_path):
