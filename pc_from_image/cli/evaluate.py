@@ -40,7 +40,7 @@ def evaluate(
     emd_points: int = typer.Option(1024, "--emd-points", help="Points per cloud for the exact EMD (seeded resampling).", metavar="P"),
     workers: int = typer.Option(0, "--workers", help="Threads for the per-view metrics; 0 = one per CPU core.", metavar="T"),
     depth_noise_psnr: float = typer.Option(None, "--depth-noise-psnr", help="Ablation: Gaussian noise at this PSNR (dB) on the predicted depth.", show_default=False, metavar="DB"),
-    depth_source: str = typer.Option("predicted", "--depth-source", help="predicted (full pipeline) | gt (oracle: complete the GT partial cloud).", metavar="predicted|gt"),
+    depth_source: str = typer.Option("predicted", "--depth-source", help="predicted (full pipeline) | gt (oracle: complete the GT partial cloud) | gt-center (predicted depth, GT centre) | gt-depth (GT depth, predicted centre).", metavar="predicted|gt|gt-center|gt-depth"),
     focal_scale: float = typer.Option(1.0, "--focal-scale", help="Ablation: give the pipeline fx, fy times this (1.2 = 20 % too long).", metavar="S"),
     as_json: bool = typer.Option(False, "--json", help="Print the report as JSON (without per-view records) instead of tables."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar (stderr)."),

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 DEVICES = ("auto", "cpu", "cuda")
-DEPTH_SOURCES = ("predicted", "gt")
+DEPTH_SOURCES = ("predicted", "gt", "gt-center", "gt-depth")
 
 
 @dataclass
@@ -34,7 +34,7 @@ class EvalConfig:
     categories: tuple[str, ...] = field(default_factory=tuple)  # categories to keep (synth only); empty = all
     pix3d_train_count: int = 3000  # Pix3D: the first this many chair records (JSON order) are train, the rest test (paper)
     depth_noise_psnr: float | None = None  # add Gaussian noise at this PSNR (dB) to the predicted depth (evaluation.perturb); None = clean
-    depth_source: str = "predicted"  # predicted (the full pipeline) | gt (oracle: complete the GT partial cloud, GT centre; isolates the completion)
+    depth_source: str = "predicted"  # predicted (the full pipeline) | gt (oracle: complete the GT partial cloud, GT centre; isolates the completion) | gt-center (predicted relative depth, GT centre) | gt-depth (GT relative depth, predicted centre)
     focal_scale: float = 1.0  # give the pipeline fx, fy times this (1.2 = focal 20 % too long; evaluation.perturb); 1 = true focal
 
     def validate(self) -> "EvalConfig":
@@ -67,8 +67,8 @@ class EvalConfig:
             raise ValueError(f"focal_scale must be a positive number (1 = the true focal length), got {self.focal_scale!r}")
         if self.depth_source not in DEPTH_SOURCES:
             raise ValueError(f"depth_source must be one of {DEPTH_SOURCES}, got {self.depth_source!r}")
-        if self.depth_source == "gt" and self.perturbed():
-            raise ValueError("depth_source 'gt' uses the ground-truth depth and camera: it cannot be combined with depth noise or a focal error")
+        if self.depth_source != "predicted" and self.perturbed():
+            raise ValueError(f"depth_source {self.depth_source!r} uses ground-truth depth or centre: it cannot be combined with depth noise or a focal error")
         self.weights = tuple(str(w) for w in self.weights)
         self.categories = tuple(self.categories)
         return self

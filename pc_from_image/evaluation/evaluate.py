@@ -125,12 +125,12 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     proto = get_protocol(cfg.protocol)
     # Every checkpoint is opened before any work, so a bad file fails in a second, not an hour in.
     models = [load_model(w, dev) for w in cfg.weights]
-    if cfg.perturbed() or cfg.depth_source == "gt":
+    if cfg.perturbed() or cfg.depth_source != "predicted":
         for (_, ckpt), path in zip(models, cfg.weights):
             if ckpt["model_kind"] != "pipeline" or ckpt["stage"] == "depth":
                 raise ValueError(
                     f"{path}: depth noise, focal errors and GT depth need a depth-intermediation checkpoint that completes clouds, "
-                    f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale / --depth-source gt"
+                    f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale / --depth-source"
                 )
     sources: dict[int, ViewSource] = {}
 
@@ -222,6 +222,10 @@ def _run_model(
         forward = PerturbedForward(model, cfg.depth_noise_psnr, cfg.focal_scale, seed=cfg.seed).eval()
     elif cfg.depth_source == "gt":
         forward = StageForward(model, "completion").eval()  # GT partial cloud and GT centre, as in the completion stage
+    elif cfg.depth_source in ("gt-center", "gt-depth"):
+        from pc_from_image.evaluation.perturb import SwappedDepthForward
+
+        forward = SwappedDepthForward(model, "shape" if cfg.depth_source == "gt-center" else "center").eval()
     else:
         forward = StageForward(model, _FORWARD_STAGE.get(ckpt["stage"], "joint")).eval()
     samples = TrainingSamples(Subset(src.views, indices), model.config)

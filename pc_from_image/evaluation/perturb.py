@@ -92,3 +92,36 @@ class PerturbedForward(nn.Module):
         if self.psnr_db is not None:
             depth = add_depth_noise(depth, mask > 0.5, self.psnr_db, self.generator)
         return m.forward_from_depth(depth, code, mask, scale_focal(batch["K"], self.focal_scale))
+
+
+class SwappedDepthForward(nn.Module):
+    """forward(batch) -> the pipeline's outputs with one half of the depth estimate replaced by the truth.
+
+    ``keep="shape"``: the predicted relative depth with the ground-truth centre (what the centre
+    head's error costs); ``keep="center"``: the ground-truth relative depth with the predicted centre
+    (what the relative depth's error costs). batch: collated TrainingSamples (image, mask, K,
+    gt_depth_rel, gt_center).
+    """
+
+    KEEPS = ("shape", "center")
+
+    def __init__(self, model: nn.Module, keep: str) -> None:
+        super().__init__()
+        if not hasattr(model, "depth_net") or not hasattr(model, "forward_from_depth"):
+            raise ValueError("swapping depth or centre applies to the depth-intermediation pipeline only (this model predicts no depth map)")
+        if keep not in self.KEEPS:
+            raise ValueError(f"keep must be one of {self.KEEPS}, got {keep!r}")
+        self.model, self.keep = model, keep
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        from pc_from_image.models.depth import code_from_center
+
+        m = self.model
+        mask, K = batch["mask"], batch["K"]
+        depth, code = m.depth_net(batch["image"], mask)
+        if self.keep == "shape":
+            code = code_from_center(batch["gt_center"].to(code.dtype), K.to(code.dtype), m.config.depth.input_size)
+        else:
+            depth = batch["gt_depth_rel"].to(depth.dtype)
+        return m.forward_from_depth(depth, code, mask, K)
+

@@ -112,6 +112,10 @@ def header_lines(result: EvalResult) -> list[str]:
     ]
     if h.get("depth_source") == "gt":
         lines.append("depth source: ground truth (oracle: the completion network on the GT partial cloud and GT centre)")
+    elif h.get("depth_source") == "gt-center":
+        lines.append("depth source: the predicted relative depth with the ground-truth centre (what the centre head's error costs)")
+    elif h.get("depth_source") == "gt-depth":
+        lines.append("depth source: the ground-truth relative depth with the predicted centre (what the relative depth's error costs)")
     pert = h.get("perturbation")
     if pert:
         noise = f"Gaussian noise at {pert['depth_noise_psnr']:g} dB PSNR on the predicted depth" if pert["depth_noise_psnr"] is not None else "no depth noise"

@@ -139,3 +139,40 @@ def test_depth_source_gt_completes_the_ground_truth_partial_cloud(eval_data, wei
         evaluate([weights["joint"]], str(eval_data), depth_source="gt", focal_scale=1.1, **kw)
     with pytest.raises(ValueError, match="depth_source must be one of"):
         evaluate([weights["joint"]], str(eval_data), depth_source="lidar", **kw)
+
+
+def test_swapped_depth_forward_takes_the_truth_for_exactly_one_half():
+    from pc_from_image.evaluation.perturb import SwappedDepthForward
+    from pc_from_image.geometry.projection import backproject_object
+
+    model = _tiny_model()
+    batch = _tiny_batch(model)
+    s = model.config.depth.input_size
+    batch["gt_depth_rel"] = torch.rand(batch["mask"].shape) * (batch["mask"] > 0.5)
+    batch["gt_center"] = torch.tensor([[s / 2 + 1.0, s / 2 - 2.0, 3.0]]).expand(batch["mask"].shape[0], 3).clone()
+    with torch.inference_mode():
+        ref = model(batch["image"], batch["mask"], batch["K"])
+        true_center = SwappedDepthForward(model, "shape")(batch)
+        true_depth = SwappedDepthForward(model, "center")(batch)
+    assert torch.allclose(true_center["center"], batch["gt_center"], atol=1e-5)
+    assert torch.equal(true_center["depth_rel"], ref["depth_rel"])
+    assert torch.equal(true_depth["depth_rel"], batch["gt_depth_rel"])
+    assert torch.allclose(true_depth["center"], ref["center"])
+    # the partial cloud is the back-projection of the swapped pair
+    partial, _ = backproject_object(batch["gt_depth_rel"][:, 0], batch["mask"][:, 0] > 0.5, batch["K"], ref["center"])
+    assert torch.allclose(true_depth["partial"], partial, atol=1e-5)
+    with pytest.raises(ValueError, match="keep must be one of"):
+        SwappedDepthForward(model, "both")
+
+
+def test_depth_source_gt_center_is_evaluated_and_named_in_the_header(eval_data, weights, fast_options):
+    from pc_from_image.evaluation.evaluate import evaluate
+    from pc_from_image.evaluation.tables import header_lines
+
+    kw = dict(split="test", limit=4, batch_size=4, device="cpu", seed=0, **fast_options)
+    pred = evaluate([weights["joint"]], str(eval_data), **kw)
+    swapped = evaluate([weights["joint"]], str(eval_data), depth_source="gt-center", **kw)
+    assert any("ground-truth centre" in line for line in header_lines(swapped))
+    assert [s["chamfer_l2"] for s in swapped.methods[0].samples] != [s["chamfer_l2"] for s in pred.methods[0].samples]
+    with pytest.raises(ValueError, match="cannot be combined"):
+        evaluate([weights["joint"]], str(eval_data), depth_source="gt-depth", depth_noise_psnr=20.0, **kw)
