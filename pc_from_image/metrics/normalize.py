@@ -1,7 +1,7 @@
 """Named normalisation protocols applied to a (prediction, ground truth) pair before measuring.
 
 - ``object``: the object frame of this project (docs/geometry.md): the ground-truth cloud's exact
-  minimum enclosing ball (Welzl, pc_from_image.data.shapes.bounding_sphere) is moved to the origin and
+  minimum enclosing ball (Welzl, pc_from_image.geometry.bounding_sphere) is moved to the origin and
   scaled to radius 1, and the *same* similarity transform is applied to the prediction, so a
   prediction's offset or scale error stays visible. A GT cloud sampled from a mesh already normalised to
   its unit bounding sphere is changed only by the sampling's slack (its ball is slightly smaller than
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pc_from_image.geometry.bounding_sphere import minimum_ball
 from pc_from_image.metrics.validation import as_cloud
 
 
@@ -61,8 +62,6 @@ def bbox_normalize(points) -> np.ndarray:
 
 def sphere_transform(gt) -> tuple[np.ndarray, float]:
     """gt: (M, 3) -> (centre (3,), radius) of its exact minimum enclosing ball; ValueError if radius 0."""
-    from pc_from_image.data.shapes.bounding_sphere import minimum_ball  # trimesh import is slow
-
     centre, radius = minimum_ball(as_cloud("gt", gt))
     if not radius > 0:
         raise ValueError("all ground-truth points coincide: the bounding sphere has radius 0")

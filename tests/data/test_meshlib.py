@@ -32,9 +32,9 @@ from pc_from_image.data.meshlib.properties import indexed_entries, parse_propert
 from pc_from_image.data.meshlib.render_library import model_split, render_library
 from pc_from_image.data.meshlib.textured import read_glb
 from pc_from_image.data.render import Appearance, MeshRenderer
-from pc_from_image.data.shapes.bounding_sphere import minimum_ball
 from pc_from_image.data.surface import MipTexture, surface_from_geometries
 from pc_from_image.data.synth import synthesize
+from pc_from_image.geometry.bounding_sphere import minimum_ball
 
 runner = CliRunner(env={"COLUMNS": "160"})
 BLOCK_COLORS = np.array([[[200, 30, 30], [30, 200, 30]], [[30, 30, 200], [220, 220, 40]]], dtype=np.uint8)  # (row, col)
