@@ -26,9 +26,6 @@ def scaled(channels: int, width: float) -> int:
     return max(1, int(round(channels * width)))
 
 
-CENTER_PRIORS = ("crop", "mask")
-
-
 @dataclass
 class DepthNetConfig:
     """Depth intermediation network: VGG-16 encoder, deconvolution decoder, centre head."""
@@ -45,7 +42,6 @@ class DepthNetConfig:
     decoder_channels: tuple[int, ...] = (256, 128, 64, 64, 64)  # the five 3x3 stride-2 deconvolutions
     head_channels: tuple[int, ...] = (64, 64, 64)  # hidden 1x1 convs before the final 1-channel depth conv
     center_hidden: int = 256  # hidden width of the centre-head MLP (not scaled by width)
-    center_prior: str = "crop"  # where the centre head's depth starts: crop (z_c = 2 fx / S) | mask (z_c = fx / h, h the mask's half extent); shapes no weight
 
     def validate(self) -> None:
         if self.input_size <= 0 or self.input_size % (2 ** len(self.stage_sizes)) != 0:
@@ -67,8 +63,6 @@ class DepthNetConfig:
             )
         if self.norm not in _NORMS:
             raise ValueError(f"depth.norm must be one of {_NORMS}, got {self.norm!r}")
-        if self.center_prior not in CENTER_PRIORS:
-            raise ValueError(f"depth.center_prior must be one of {CENTER_PRIORS}, got {self.center_prior!r}")
         if len(self.mean) != 3 or len(self.std) != 3 or min(self.std) <= 0:
             raise ValueError(f"depth.mean/std must be 3 values with std > 0, got {self.mean}, {self.std}")
 

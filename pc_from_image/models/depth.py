@@ -42,28 +42,6 @@ def center_from_code(code: torch.Tensor, K: torch.Tensor, size: int) -> torch.Te
     return torch.stack([u, v, z], dim=1)
 
 
-def mask_extent_prior(mask: torch.Tensor) -> torch.Tensor:
-    """log(S / 2h) for masks (B, 1, S, S) -> (B,): h is half the larger side of the mask's bounding box, in pixels.
-
-    A unit bounding sphere at depth z spans about fx / z pixels of radius, and the silhouette
-    nearly fills it along its longest side, so z_c ~ fx / h. Added to the centre code's s this
-    makes the head's starting point z_c = (2 fx / S) exp(s) = fx / h: the object's own size in the
-    crop, which a head on globally pooled features does not see well. An empty mask gives 0.
-    """
-    if mask.dim() != 4 or mask.shape[1] != 1:
-        raise ValueError(f"mask must be (B, 1, S, S), got {tuple(mask.shape)}")
-    s = mask.shape[-1]
-    on = mask[:, 0] > 0.5
-    extents = []
-    for occupied in (on.any(dim=2), on.any(dim=1)):  # columns, rows holding mask pixels: (B, S)
-        idx = torch.arange(s, device=mask.device)
-        first = torch.where(occupied, idx, s).amin(dim=1)
-        last = torch.where(occupied, idx, -1).amax(dim=1)
-        extents.append((last - first + 1).clamp(min=0))
-    h = torch.maximum(extents[0], extents[1]).to(mask.dtype) / 2.0
-    return torch.where(h > 0, torch.log(s / (2.0 * h.clamp(min=0.5))), torch.zeros((), dtype=mask.dtype, device=mask.device))
-
-
 def code_from_center(center: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
     """Inverse of ``center_from_code``: center (B, 3), K (B, 4) -> code (B, 3)."""
     half = size / 2.0
@@ -124,8 +102,6 @@ class DepthNet(nn.Module):
             x = x.contiguous(memory_format=torch.channels_last)
         skips, x = self.encoder(x)
         code = self.center_head(x.mean(dim=(2, 3)))
-        if self.cfg.center_prior == "mask":
-            code = code + torch.nn.functional.pad(mask_extent_prior(m)[:, None], (2, 0))
         for deconv, skip in zip(self.decoder, skips[::-1]):
             x = torch.cat([deconv(x), skip], dim=1)
         depth = self.head(x) * m

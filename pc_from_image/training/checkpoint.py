@@ -106,9 +106,9 @@ def check_model_config(ckpt: dict[str, Any], model_cfg: ModelConfig, path: str |
         )
 
 
-# Config fields that shape no weight (how key points are picked, where the centre head starts): a sub-network trained with one
+# Config fields that shape no weight (how key points are picked): a sub-network trained with one
 # value starts a run with another.
-WEIGHTLESS = ("completion.keypoint_pool", "depth.center_prior")
+WEIGHTLESS = ("completion.keypoint_pool",)
 
 
 def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig) -> tuple[list[str], dict[str, list[str]]]:

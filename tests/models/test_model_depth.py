@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from pc_from_image.config import DepthNetConfig, get_preset
-from pc_from_image.models.depth import DepthNet, center_from_code, code_from_center, mask_extent_prior
+from pc_from_image.models.depth import DepthNet, center_from_code, code_from_center
 from pc_from_image.models.vgg import VGGEncoder, load_torchvision_vgg16
 
 
@@ -56,48 +56,6 @@ def test_centre_head_starts_at_prior(tiny):
     net = DepthNet(tiny.depth)
     _, code = net(torch.randn(3, 3, 32, 32), torch.ones(3, 1, 32, 32))
     assert 0 < code.abs().max().item() < 0.05
-
-
-def _extent_prior_loop(mask):
-    out = []
-    for m in mask[:, 0]:
-        rows = [i for i in range(m.shape[0]) if bool((m[i] > 0.5).any())]
-        cols = [j for j in range(m.shape[1]) if bool((m[:, j] > 0.5).any())]
-        if not rows:
-            out.append(0.0)
-            continue
-        h = max(rows[-1] - rows[0] + 1, cols[-1] - cols[0] + 1) / 2.0
-        out.append(math.log(m.shape[0] / (2.0 * h)))
-    return torch.tensor(out)
-
-
-def test_mask_extent_prior_matches_a_loop_over_pixels():
-    g = torch.Generator().manual_seed(0)
-    mask = torch.zeros(5, 1, 24, 24)
-    mask[0, :, 3:10, 5:20] = 1.0  # 7 x 15 box: h = 7.5
-    mask[1] = (torch.rand(1, 24, 24, generator=g) > 0.97).float()  # scattered pixels
-    mask[2, :, 12, 12] = 1.0  # one pixel: h = 0.5
-    mask[3] = 1.0  # full crop: prior 0 (z_c = 2 fx / S)
-    # mask[4] empty: prior 0
-    got = mask_extent_prior(mask)
-    assert torch.allclose(got, _extent_prior_loop(mask), atol=1e-6)
-    assert got[0].item() == pytest.approx(math.log(24 / 15)) and got[3].item() == 0.0 and got[4].item() == 0.0
-    with pytest.raises(ValueError, match="mask must be"):
-        mask_extent_prior(torch.zeros(2, 24, 24))
-
-
-def test_mask_prior_starts_the_centre_at_the_objects_size(tiny):
-    cfg = dataclasses.replace(tiny.depth, center_prior="mask")
-    net = DepthNet(cfg).eval()
-    mask = torch.zeros(2, 1, 32, 32)
-    mask[0, :, 8:24, 8:24] = 1.0  # h = 8 px
-    mask[1, :, 12:20, 4:28] = 1.0  # h = 12 px
-    _, code = net(torch.randn(2, 3, 32, 32), mask)
-    K = torch.tensor([[40.0, 40.0, 16.0, 16.0]] * 2)
-    z = center_from_code(code, K, 32)[:, 2]
-    assert torch.allclose(z, torch.tensor([40.0 / 8, 40.0 / 12]), rtol=0.05)
-    with pytest.raises(ValueError, match="center_prior must be one of"):
-        DepthNet(dataclasses.replace(tiny.depth, center_prior="bbox"))
 
 
 def _torchvision_layout(bn: bool) -> nn.Sequential:

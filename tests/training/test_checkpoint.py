@@ -104,8 +104,6 @@ def test_matching_components(depth_run, tiny_overrides):
     # how key points are picked shapes no weight: it may differ; a weight-shaping field may not
     spread = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "completion.keypoint_pool": 2.0}))
     assert matching_components(ckpt, "pipeline", spread) == (["depth_net", "completion"], {})
-    prior = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "depth.center_prior": "mask"}))
-    assert matching_components(ckpt, "pipeline", prior) == (["depth_net", "completion"], {})
     wider = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "completion.width": 0.125}))
     assert matching_components(ckpt, "pipeline", wider)[0] == ["depth_net"]
 
