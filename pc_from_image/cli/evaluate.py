@@ -8,6 +8,7 @@ from pathlib import Path
 import typer
 
 from pc_from_image.cli.errors import fail
+from pc_from_image.devices import DEVICES
 
 
 class Protocol(str, enum.Enum):
@@ -17,12 +18,7 @@ class Protocol(str, enum.Enum):
     pix3d = "pix3d"
 
 
-class Device(str, enum.Enum):
-    """Where the networks run."""
-
-    auto = "auto"
-    cpu = "cpu"
-    cuda = "cuda"
+Device = enum.Enum("Device", {name: name for name in DEVICES}, type=str)  # where the networks run: a choice of devices.DEVICES
 
 
 def evaluate(

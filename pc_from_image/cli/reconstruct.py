@@ -56,6 +56,7 @@ def reconstruct(
     import time
 
     started = time.perf_counter()
+    from pc_from_image.devices import DEVICES
     from pc_from_image.inference.outputs import OutputOptions
     from pc_from_image.inference.prepare import AUTO, FocalOptions
 
@@ -67,7 +68,7 @@ def reconstruct(
         raise fail(f"{' '.join(str(exc).split())}; see pcfi reconstruct --help") from None
     if batch_size < 1:
         raise fail(f"--batch-size: must be >= 1, got {batch_size}")
-    if device not in ("cpu", "cuda", "auto"):
+    if device not in DEVICES:
         raise fail(f"--device: must be cpu, cuda or auto, got {device!r}")
     mask_arg: Path | str | None = None
     if mask is not None:

@@ -11,6 +11,7 @@ import dataclasses
 import typing
 from dataclasses import dataclass, field
 
+from pc_from_image import overrides as dotted_overrides
 from pc_from_image.data.cameras import CameraConfig
 from pc_from_image.data.render import RenderConfig
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN
@@ -106,34 +107,8 @@ def with_overrides(cfg: SynthConfig, overrides: dict) -> SynthConfig:
     """A new SynthConfig with dotted fields replaced, e.g. {"camera.fov_range_deg": [30, 40]}.
 
     Used to build shifted data sets (other lighting, textures, backgrounds, FOV) from the CLI.
-    Raises ValueError naming the key for an unknown field or a value of the wrong kind; the
-    config's own checks (ranges, probabilities) then run on the result.
+    The rules and messages are every ``--set``'s (pc_from_image.overrides.with_overrides):
+    ValueError naming the key for an unknown field or a value of the wrong kind; the config's
+    own checks (ranges, probabilities) then run on the result.
     """
-    data = cfg.to_dict()
-    for key, value in overrides.items():
-        parts = key.split(".")
-        node = data
-        for i, name in enumerate(parts):
-            if not isinstance(node, dict) or name not in node:
-                where = ".".join(parts[:i]) or "synth config"
-                choices = sorted(node) if isinstance(node, dict) else []
-                raise ValueError(f"--set {key}: {where} has no field {name!r}; choose from {choices}")
-            if i < len(parts) - 1:
-                node = node[name]
-        current = node[parts[-1]]
-        if isinstance(current, dict):
-            raise ValueError(f"--set {key} names a section; set one of its fields, e.g. {key}.{next(iter(current))}")
-        if isinstance(current, (list, tuple)) != isinstance(value, (list, tuple)) or (
-            isinstance(current, (int, float)) and not isinstance(current, bool) and not (isinstance(value, (int, float)) and not isinstance(value, bool))
-        ):
-            raise ValueError(f"--set {key}: expected a value like {json_like(current)}, got {value!r}")
-        node[parts[-1]] = list(value) if isinstance(value, tuple) else value
-    return SynthConfig.from_dict(data)
-
-
-def json_like(value) -> str:
-    """How a current config value is written on the command line (tuples as JSON lists)."""
-    import json
-
-    return json.dumps(list(value) if isinstance(value, tuple) else value)
-
+    return dotted_overrides.with_overrides(cfg, overrides, "synth config")

@@ -10,7 +10,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-DEVICES = ("auto", "cpu", "cuda")
+from pc_from_image.devices import DEVICES
+
 DEPTH_SOURCES = ("predicted", "gt", "gt-center", "gt-depth")
 
 

@@ -114,10 +114,10 @@ def evaluate(
 def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None) -> EvalResult:
     """evaluate() on a validated EvalConfig (module docstring)."""
     from pc_from_image import __version__
+    from pc_from_image.devices import resolve_device
     from pc_from_image.evaluation.provenance import git_commit
     from pc_from_image.metrics.normalize import get_protocol
     from pc_from_image.training.checkpoint import load_model
-    from pc_from_image.training.distributed import resolve_device
     from pc_from_image.training.loop import evenly_spaced
 
     dev = resolve_device(cfg.device)

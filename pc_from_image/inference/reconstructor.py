@@ -24,26 +24,13 @@ from typing import Any
 
 import numpy as np
 
+from pc_from_image.devices import resolve_device
 from pc_from_image.geometry.camera import CenterParams
 from pc_from_image.inference.colors import ColorRule, point_colors
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing, Prepared, prepare
 from pc_from_image.inference.result import Result
 
-DEVICES = ("auto", "cpu", "cuda")
-__all__ = ["DEVICES", "Reconstructor", "Result", "file_sha256", "resolve_device"]
-
-
-def resolve_device(device: str) -> str:
-    """"auto" -> "cuda" when torch sees a GPU, else "cpu"; "cuda" without a GPU is a ValueError."""
-    import torch
-
-    if device not in DEVICES:
-        raise ValueError(f"device must be one of {DEVICES}, got {device!r}")
-    if device == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    if device == "cuda" and not torch.cuda.is_available():
-        raise ValueError("--device cuda: torch sees no CUDA GPU here; use --device cpu or auto")
-    return device
+__all__ = ["Reconstructor", "Result", "file_sha256"]
 
 
 def file_sha256(path: str | os.PathLike[str]) -> str:
@@ -80,7 +67,7 @@ class Reconstructor:
             from pc_from_image.inference.weights import require_default_weights
 
             weights = require_default_weights()
-        self.device = resolve_device(device)
+        self.device = resolve_device(device).type  # "cpu" or "cuda" (the current GPU): the name summaries and sidecars show
         self.weights = Path(weights)
         self.color_rule = colors
         model, ckpt = load_model(self.weights, self.device)

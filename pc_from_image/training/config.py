@@ -10,14 +10,15 @@ This module imports no torch, so the CLI can build and validate a config cheaply
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from pc_from_image.devices import DEVICES
+from pc_from_image.overrides import parse_assignments, with_overrides  # noqa: F401  (parse_assignments: the CLI imports it from here)
+
 STAGES = ("depth", "completion", "joint", "psgn", "pcn")
-DEVICES = ("auto", "cpu", "cuda")
 PRELOADS = ("memory", "memmap", "lazy")
 LR_SCHEDULES = ("constant", "cosine")
 
@@ -134,60 +135,11 @@ def _loss_weight_names() -> list[str]:
     return [f.name for f in dataclasses.fields(LossWeights)]
 
 
-def parse_assignments(items: list[str] | tuple[str, ...], what: str) -> dict[str, Any]:
-    """["a.b=1", "c=x"] -> {"a.b": 1, "c": "x"}; values are JSON when they parse, else strings."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ValueError(f"{what}: expected KEY=VALUE, got {item!r}")
-        try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
-            out[key] = raw.strip()
-    return out
-
-
 def apply_overrides(model_cfg: Any, overrides: dict[str, Any]) -> Any:
     """A copy of a ModelConfig with dotted keys set ("depth.width" -> cfg.depth.width), validated.
 
-    Values are coerced to the type of the field they replace (int -> float, list -> tuple);
-    an unknown key or a value of the wrong kind raises ValueError naming the key.
+    The rules and messages are every ``--set``'s (pc_from_image.overrides.with_overrides): values
+    are coerced to the type of the field they replace (int -> float, list -> tuple); an unknown
+    key or a value of the wrong kind raises ValueError naming the key.
     """
-    cfg = copy.deepcopy(model_cfg)
-    for key, value in overrides.items():
-        parts = key.split(".")
-        target = cfg
-        for i, name in enumerate(parts):
-            if not dataclasses.is_dataclass(target) or name not in {f.name for f in dataclasses.fields(target)}:
-                where = ".".join(parts[:i]) or "model"
-                choices = sorted(f.name for f in dataclasses.fields(target)) if dataclasses.is_dataclass(target) else []
-                raise ValueError(f"override {key!r}: {where} has no field {name!r}; choose from {choices}")
-            if i < len(parts) - 1:
-                target = getattr(target, name)
-        name = parts[-1]
-        setattr(target, name, _coerce(getattr(target, name), value, key))
-    return cfg.validate()
-
-
-def _coerce(current: Any, value: Any, key: str) -> Any:
-    if dataclasses.is_dataclass(current):
-        raise ValueError(f"override {key!r} names a section; set one of its fields, e.g. {key}.width")
-    if isinstance(current, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f"override {key!r} must be true or false, got {value!r}")
-        return value
-    if isinstance(current, float) and isinstance(value, (int, float)) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(current, int) and isinstance(value, int) and not isinstance(value, bool):
-        return value
-    if isinstance(current, tuple):
-        if not isinstance(value, (list, tuple)):
-            raise ValueError(f"override {key!r} must be a list like {list(current)}, got {value!r}")
-        return tuple(value)
-    if isinstance(current, str) and isinstance(value, str):
-        return value
-    if current is None or (isinstance(current, str) and value is None):
-        return value
-    raise ValueError(f"override {key!r} must be a {type(current).__name__} like {current!r}, got {value!r}")
+    return with_overrides(model_cfg, overrides, "model").validate()

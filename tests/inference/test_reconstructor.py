@@ -7,8 +7,9 @@ import pytest
 import torch
 
 from inference_helpers import TINY_N, TINY_S, make_checkpoint, save_pair, tiny_config
+from pc_from_image.devices import resolve_device
 from pc_from_image.inference.prepare import prepare
-from pc_from_image.inference.reconstructor import Reconstructor, file_sha256, resolve_device
+from pc_from_image.inference.reconstructor import Reconstructor, file_sha256
 from pc_from_image.training.checkpoint import CheckpointError
 
 
@@ -84,8 +85,8 @@ def test_checkpoint_problems(tmp_path, tiny_weights):
 
 
 def test_devices():
-    assert resolve_device("cpu") == "cpu"
-    assert resolve_device("auto") == ("cuda" if torch.cuda.is_available() else "cpu")
+    assert resolve_device("cpu") == torch.device("cpu")
+    assert resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
     with pytest.raises(ValueError, match="device must be one of"):
         resolve_device("tpu")
     if not torch.cuda.is_available():
