@@ -1,7 +1,7 @@
 """`pcfi train --stage S --data DIR --out RUN`: one training stage (docs/training.md).
 
 Thin: every option is one field of training.config.TrainConfig. Under torchrun
-(`torchrun --nproc_per_node=N -m pc_from_image.training ...` or `torchrun $(which pcfi) train ...`)
+(`torchrun --nproc_per_node=N -m pc_from_image train ...` or `torchrun $(which pcfi) train ...`)
 each process runs this command and training.loop joins the job.
 """
 

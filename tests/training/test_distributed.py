@@ -66,7 +66,7 @@ def test_torchrun_entry_point(tiny_data, tiny_overrides, tmp_path):
     if not torchrun.exists():
         pytest.skip("torchrun is not installed beside this python")
     sets = [a for k, v in tiny_overrides.items() for a in ("--set", f"{k}={json.dumps(v)}")]
-    cmd = [str(torchrun), "--nproc_per_node=2", "--master_port", str(_free_port()), "-m", "pc_from_image.training",
+    cmd = [str(torchrun), "--nproc_per_node=2", "--master_port", str(_free_port()), "-m", "pc_from_image", "train",
            "--stage", "psgn", "--data", str(tiny_data), "--out", str(tmp_path / "run"), "--steps", "2", "--batch-size", "1",
            "--device", "cpu", "--no-progress", *sets]
     env = dict(os.environ, OMP_NUM_THREADS="1")
