@@ -51,8 +51,6 @@ ISSUE_RULES = [
 # Imports the table forbids that still exist while other work lands: (importer, imported) module
 # prefixes -> why. The main test skips exactly these; test_pending_import_is_gone reports them.
 PENDING = {
-    ("io", "data"): "photo decoding moves out of data/adapters/images.py into io (another engineer, in progress)",
-    ("inference.sources", "data.adapters.images"): "photo decoding moves out of data/adapters/images.py into io (in progress)",
     ("data.adapters.folder", "inference"): (
         "FolderDataset runs inference.prepare (and sources, auto_mask); the files are being edited by another "
         "engineer: move prepare / sources / grabcut into a package below data and inference"

@@ -1,4 +1,4 @@
-"""`pcfi evaluate --weights W [--weights W2 ...] --data DIR|pix3d:ROOT`: the paper's tables (docs/evaluation.md)."""
+"""`pcfi evaluate --weights W [--weights W2 ...] --data DIR|synth:DIR|pix3d:ROOT`: the paper's tables (docs/evaluation.md)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ Device = enum.Enum("Device", {name: name for name in DEVICES}, type=str)  # wher
 
 def evaluate(
     weights: list[Path] = typer.Option(..., "--weights", help="Checkpoint from `pcfi train` (repeat for more rows).", show_default=False, metavar="FILE"),
-    data: str = typer.Option(..., "--data", help="Data set folder (from `pcfi synth`) or pix3d:ROOT (Pix3D chairs).", show_default=False, metavar="DIR|pix3d:ROOT"),
+    data: str = typer.Option(..., "--data", help="Rendered data set: DIR or synth:DIR (from `pcfi synth` / `pcfi render`); or pix3d:ROOT (Pix3D chairs).", show_default=False, metavar="DIR|synth:DIR|pix3d:ROOT"),
     split: str = typer.Option("test", "--split", help="train | val | test (Pix3D: train | test).", metavar="SPLIT"),
     protocol: Protocol = typer.Option(Protocol.object, "--protocol", help="'object' (GT bounding sphere -> unit sphere) or 'pix3d' (each cloud bbox-centred, longest side 1)."),
     limit: int = typer.Option(0, "--limit", help="Evaluate N evenly spaced views of the split (deterministic); 0 = all.", metavar="N"),

@@ -1,4 +1,4 @@
-"""`pcfi finetune --data KIND:PATH --weights W --out RUN`: self-supervised adaptation (docs/finetune.md).
+"""`pcfi finetune --data folder:DIR|pix3d:ROOT|DIR --out RUN`: self-supervised adaptation (docs/finetune.md).
 
 Thin: every option is one field of training.finetune.FinetuneConfig.
 """
@@ -20,7 +20,8 @@ def _weights(items: list[str]) -> dict:
 
 
 def finetune(
-    data: str = typer.Option(..., "--data", metavar="KIND:PATH", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks) or synth:DIR.", show_default=False),
+    data: str = typer.Option(..., "--data", metavar="folder:DIR|pix3d:ROOT|DIR", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks), or DIR / synth:DIR (a rendered data set).", show_default=False),
+    mask: str = typer.Option("file", "--mask", metavar="file|auto", help="folder: each photo needs a mask file or alpha channel (file), or GrabCut guesses the missing ones as `pcfi reconstruct --mask auto` does (auto)."),
     weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped weights/pcfi-cpu-surface-synth13.pt; not needed with --resume).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     steps: int = typer.Option(200, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),
@@ -49,7 +50,7 @@ def finetune(
     fov: float = typer.Option(None, "--fov", help="folder: horizontal field of view in degrees (when EXIF has no focal length).", show_default=False),
     pix3d_category: str = typer.Option("chair", "--pix3d-category", help="pix3d: category whose train records are used."),
     pix3d_train_count: int = typer.Option(3000, "--pix3d-train-count", help="pix3d: the first N records of the category are train."),
-    source: str = typer.Option("", "--source", metavar="synth:DIR", help="Labelled source-domain set (what W was trained on): its supervised loss is added every step; default off."),
+    source: str = typer.Option("", "--source", metavar="DIR|synth:DIR", help="Labelled source-domain set (what W was trained on): its supervised loss is added every step; default off."),
     source_weight: float = typer.Option(1.0, "--source-weight", help="Multiplier of the source batch's supervised loss."),
     source_batch_size: int = typer.Option(0, "--source-batch-size", help="Source views per step; 0 = --batch-size."),
     target_weight: float = typer.Option(100.0, "--target-weight", help="Multiplier of the self-supervised loss (it is ~200x smaller than the source loss); 0 with --source = rehearsal alone (the control)."),
@@ -96,6 +97,7 @@ def finetune(
             focal_mm=focal_mm,
             sensor_mm=sensor_mm,
             fov_deg=fov,
+            mask=mask,
             pix3d_category=pix3d_category,
             pix3d_train_count=pix3d_train_count,
             source=source,

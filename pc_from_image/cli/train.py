@@ -17,7 +17,7 @@ from pc_from_image.config import PRESETS
 
 def train(
     stage: str = typer.Option("joint", "--stage", help="depth | completion | joint | psgn | pcn."),
-    data: Path = typer.Option(..., "--data", help="Data set folder (from `pcfi synth`).", show_default=False),
+    data: str = typer.Option(..., "--data", metavar="DIR|synth:DIR", help="Rendered data set folder (from `pcfi synth` / `pcfi render`).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     preset: str = typer.Option("cpu", "--preset", help="Model preset: " + ", ".join(sorted(PRESETS)) + "."),
     overrides: list[str] = typer.Option(None, "--set", help="Model-config override KEY=VALUE, e.g. depth.width=0.25 (repeatable)."),
@@ -53,7 +53,7 @@ def train(
     try:
         cfg = TrainConfig(
             stage=stage,
-            data=str(data),
+            data=data,
             out=str(out),
             preset=preset,
             overrides=parse_assignments(overrides or [], "--set"),

@@ -10,7 +10,9 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from pc_from_image.data.sources import parse_data_spec
 from pc_from_image.devices import DEVICES
+from pc_from_image.evaluation.sources import EVAL_DATA_KINDS
 
 DEPTH_SOURCES = ("predicted", "gt", "gt-center", "gt-depth")
 
@@ -20,7 +22,7 @@ class EvalConfig:
     """One evaluation: which checkpoints, on which data, measured how."""
 
     weights: tuple[str, ...] = ()  # checkpoint files (pcfi train), one table row each, in this order
-    data: str = ""  # "DIR" (a `pcfi synth` data set) or "pix3d:ROOT" (Pix3D chair subset)
+    data: str = ""  # --data: "DIR" / "synth:DIR" (a rendered data set) or "pix3d:ROOT" (Pix3D chair subset); data.sources grammar
     split: str = "test"  # split to evaluate: train | val | test (Pix3D: train | test)
     protocol: str = "object"  # normalisation protocol of the metrics (metrics.normalize): object | pix3d | none
     limit: int = 0  # evaluate this many evenly spaced views of the split; 0 = all
@@ -42,8 +44,7 @@ class EvalConfig:
         """Check every field; returns self. ValueError names the field and the value."""
         if not self.weights:
             raise ValueError("weights: give at least one checkpoint (--weights FILE)")
-        if not self.data:
-            raise ValueError("data: a data set is required (--data DIR or --data pix3d:ROOT)")
+        parse_data_spec(self.data, EVAL_DATA_KINDS)
         from pc_from_image.metrics.normalize import PROTOCOLS  # the metrics package imports torch
 
         if self.protocol not in PROTOCOLS:

@@ -30,10 +30,11 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Subset
 
+from pc_from_image.data.sources import parse_data_spec
 from pc_from_image.evaluation.aggregate import aggregate
 from pc_from_image.evaluation.config import EvalConfig
 from pc_from_image.evaluation.per_view import ALL_KEYS, DEPTH_KEYS, POINT_KEYS, depth_errors, point_metrics
-from pc_from_image.evaluation.sources import ViewSource, open_source, parse_data_spec
+from pc_from_image.evaluation.sources import EVAL_DATA_KINDS, ViewSource, open_source
 
 _FORWARD_STAGE = {"psgn": "psgn", "depth": "depth"}  # every other stage: the full image -> points forward
 
@@ -88,7 +89,7 @@ def evaluate(
     seed: int = 0,
     **options: Any,
 ) -> EvalResult:
-    """Evaluate every checkpoint in ``weights`` on ``split`` of ``data`` ("DIR" or "pix3d:ROOT").
+    """Evaluate every checkpoint in ``weights`` on ``split`` of ``data`` ("DIR", "synth:DIR" or "pix3d:ROOT").
 
     limit: evaluate that many evenly spaced views (None / 0 = all). options: the other EvalConfig
     fields (gt_points, fscore_tau, emd_points, iou_resolution, workers, categories, pix3d_train_count) plus
@@ -121,7 +122,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     from pc_from_image.training.loop import evenly_spaced
 
     dev = resolve_device(cfg.device)
-    spec = parse_data_spec(cfg.data)
+    spec = parse_data_spec(cfg.data, EVAL_DATA_KINDS)
     proto = get_protocol(cfg.protocol)
     # Every checkpoint is opened before any work, so a bad file fails in a second, not an hour in.
     models = [load_model(w, dev) for w in cfg.weights]

@@ -1,9 +1,10 @@
-"""Where the evaluated views come from: ``--data DIR`` (a `pcfi synth` data set) or ``pix3d:ROOT``.
+"""Where the evaluated views come from: ``--data DIR`` / ``synth:DIR`` (a rendered data set) or ``pix3d:ROOT``.
 
-A source yields the *raw* view data set (items as data.dataset.SynthDataset documents them: image,
-mask, depth, K, center_uvz, points in the view object frame, category, object), plus what the
-report header needs and a name for every view. The network inputs are made from these items by
-training.samples.TrainingSamples, exactly as in training.
+The value is parsed by data.sources.parse_data_spec (the grammar train and finetune share) with
+EVAL_DATA_KINDS. A source yields the *raw* view data set (items as data.dataset.SynthDataset
+documents them: image, mask, depth, K, center_uvz, points in the view object frame, category,
+object), plus what the report header needs and a name for every view. The network inputs are
+made from these items by training.samples.TrainingSamples, exactly as in training.
 """
 
 from __future__ import annotations
@@ -12,31 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-PIX3D_PREFIX = "pix3d:"
+from pc_from_image.data.sources import DataSpec
+
+EVAL_DATA_KINDS = ("synth", "pix3d")  # folder:DIR has no 3D ground truth to score against
 PIX3D_CATEGORY = "chair"  # the paper evaluates the chair subset of Pix3D (§4)
 SYNTH_SPLITS = ("train", "val", "test")
 PIX3D_SPLITS = ("train", "test")
-
-
-@dataclass(frozen=True)
-class DataSpec:
-    """A parsed ``--data`` value."""
-
-    kind: str  # "synth" or "pix3d"
-    root: Path  # the data set folder
-
-
-def parse_data_spec(spec: str) -> DataSpec:
-    """"DIR" -> synth, "pix3d:ROOT" -> Pix3D; ValueError for an empty value."""
-    spec = str(spec)
-    if spec.startswith(PIX3D_PREFIX):
-        root = spec[len(PIX3D_PREFIX) :]
-        if not root:
-            raise ValueError("--data pix3d:ROOT needs the Pix3D folder (the one holding pix3d.json) after 'pix3d:'")
-        return DataSpec("pix3d", Path(root))
-    if not spec:
-        raise ValueError("--data: give a data set folder (from `pcfi synth`) or pix3d:ROOT")
-    return DataSpec("synth", Path(spec))
 
 
 @dataclass
@@ -56,6 +38,8 @@ def open_source(
     """Open ``split`` of the data set; gt_points 0 = every stored GT point (Pix3D: 16384 sampled).
     input_size is the crop side Pix3D photos are cut to (synth views are resized by
     TrainingSamples). Raises FileNotFoundError / ValueError naming the data set on any problem."""
+    if spec.kind not in EVAL_DATA_KINDS:
+        raise ValueError(f"{spec.root}: {spec.kind} data cannot be evaluated (no 3D ground truth); give one of {EVAL_DATA_KINDS}")
     if spec.kind == "synth":
         return _open_synth(spec.root, split, gt_points, categories)
     if categories and tuple(categories) != (PIX3D_CATEGORY,):
@@ -70,7 +54,7 @@ def _open_synth(root: Path, split: str, gt_points: int, categories: tuple[str, .
     if split not in SYNTH_SPLITS:
         raise ValueError(f"{root}: split must be one of {SYNTH_SPLITS}, got {split!r}")
     if not root.is_dir():
-        raise FileNotFoundError(f"{root}: no such data set folder; give a folder written by `pcfi synth` (or pix3d:ROOT)")
+        raise FileNotFoundError(f"{root}: no such data set folder; give a folder written by `pcfi synth` / `pcfi render` (or pix3d:ROOT)")
     manifest = read_manifest(root)
     stored = int(manifest["gt_points"])
     if gt_points > stored:

@@ -172,7 +172,11 @@ def _to_grid(bbox: tuple[int, int, int, int], up: Upright) -> tuple[int, int, in
     return int(x0), int(y0), int(x1), int(y1)
 
 
-def _auto_mask(photo: PhotoSource, decoded: Upright | None) -> np.ndarray:
+def auto_mask(photo: PhotoSource, decoded: Upright | None = None) -> np.ndarray:
+    """The GrabCut mask of ``--mask auto`` for a photo without a mask: (H, W) bool in the full-size
+    upright grid (may be all False). A JPEG file is decoded at the coarsest scale that keeps its
+    longer side >= AUTO_MASK_SIDE; decoded: the photo already decoded at scale 1, if at hand.
+    `pcfi finetune --mask auto` calls this too, so both commands guess the same mask."""
     from pc_from_image.inference.grabcut import grabcut_mask
 
     info = photo.info
@@ -252,7 +256,7 @@ def prepare(
         if alpha is not None:
             full_mask, source, rule = alpha, "alpha", "alpha > 127"
         elif mask is not None:
-            full_mask, source, rule = _auto_mask(photo, decoded), "auto", "GrabCut from a centred rectangle"
+            full_mask, source, rule = auto_mask(photo, decoded), "auto", "GrabCut from a centred rectangle"
         else:
             if photo.in_memory:
                 raise ImageFileError(path, "no mask: the image has no alpha channel", "pass mask= a mask file, PIL image or (H, W) array, or mask='auto'")

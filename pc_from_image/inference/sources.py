@@ -22,7 +22,16 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_from_image.io.images import ImageFileError, PhotoInfo, Upright, load_upright, mask_values, probe_photo
+from pc_from_image.io.images import (
+    ImageFileError,
+    PhotoInfo,
+    Upright,
+    apply_orientation,
+    load_upright,
+    mask_values,
+    orientation_of,
+    probe_photo,
+)
 
 ARRAY_LABEL = Path("<array>")  # what messages and the sidecar call an in-memory photo
 PIL_LABEL = Path("<PIL image>")
@@ -85,7 +94,6 @@ def _array_image(array: np.ndarray):
 
 
 def _from_pil(image, label: Path) -> PhotoSource:
-    from pc_from_image.data.adapters.images import apply_orientation, orientation_of
     from pc_from_image.geometry.focal import ExifFocalTags, exif_focal_tags
 
     try:
@@ -106,8 +114,6 @@ def mask_from_memory(mask: object, size: tuple[int, int]) -> tuple[np.ndarray, s
     size: (W, H) of the upright photo. Raises ImageFileError naming the mask when its size differs.
     """
     if _is_pil(mask):
-        from pc_from_image.data.adapters.images import apply_orientation, orientation_of
-
         orientation = orientation_of(mask)
         turned = apply_orientation(mask, orientation) if orientation != 1 else mask
         values = mask_values(turned, lossy=mask.format in ("JPEG", "MPO"))

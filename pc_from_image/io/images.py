@@ -1,7 +1,11 @@
-"""Photos and masks as the reconstruction sees them: upright, RGB, decoded at a bounded size.
+"""Photos and masks as every reader of the project sees them: upright, RGB, decoded at a bounded size.
 
-Decoding is done by Pillow; EXIF orientation by ``ImageOps.exif_transpose`` (through the data
-adapters' ``apply_orientation``, so the table of the eight orientations lives in Pillow only).
+This is the one place photos and masks are decoded: `pcfi reconstruct` (inference.prepare), the
+folder adapter (through prepare) and the Pix3D adapter all call it, so a photo gives the same
+pixels and the same mask whichever way it comes in. Decoding is done by Pillow; EXIF orientation
+by ``ImageOps.exif_transpose`` (``apply_orientation``: to turn a second image, a mask, the same
+way as a photo, the photo's orientation value is set on it and exif_transpose does the rest, so
+the table of the eight orientations lives in Pillow only).
 
 Memory stays bounded on huge photos: ``load_upright(path, scale)`` decodes a JPEG directly at
 1/scale (libjpeg DCT scaling through ``Image.draft``, scale 1, 2, 4 or 8), so an 8000 x 6000
@@ -11,6 +15,12 @@ intrinsics are carried exactly (``Upright.intrinsics``). libjpeg scales by whole
 keeps a partial block at the stored right / bottom edge when the size is not divisible by s;
 that partial column / row is dropped before orienting (it would otherwise break the pure scale
 after a flip), which is where the shift (x0, y0) comes from.
+
+Photo pixels (``rgb_array``): 8-bit modes as Pillow converts them to RGB; 16-bit samples keep
+their high byte (v >> 8), the rule Pillow itself applies when it decodes a 16-bit RGB(A) PNG, so
+a 16-bit grey photo and the same photo stored as 16-bit RGB give the same pixels; 32-bit float
+grey in [0, 1] (or else [0, 65535]) is scaled to 0..255. The alpha channel of a photo
+(``photo_alpha_mask``) is its mask where it is not fully opaque: object where alpha > 127.
 
 Mask files (``mask_from_file``) become bool arrays by these rules:
 
@@ -28,6 +38,7 @@ as object (at most one pixel of growth).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import warnings
 from dataclasses import dataclass
@@ -35,7 +46,6 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_from_image.data.adapters.images import alpha_mask, apply_orientation, orientation_of, oriented_size
 from pc_from_image.geometry.camera import Intrinsics
 from pc_from_image.geometry.focal import ExifFocalTags, exif_focal_tags
 from pc_from_image.io.errors import InputFileError
@@ -44,6 +54,8 @@ ALPHA_THRESHOLD = 127  # alpha channels: object where alpha > 127
 LOSSY_MASK_THRESHOLD = 127  # JPEG masks: object where grey > 127
 JPEG_SCALES = (8, 4, 2, 1)  # the DCT scalings libjpeg offers through Image.draft
 _LOSSY_FORMATS = ("JPEG", "MPO")
+ORIENTATION_TAG = 0x0112  # Exif 2.3 Orientation
+SWAPPING_ORIENTATIONS = (5, 6, 7, 8)  # displayed image = stored image turned by 90 degrees
 _SIXTEEN_BIT_MODES = ("I;16", "I;16L", "I;16B", "I;16N", "I")
 _ALPHA_MODES = ("RGBA", "LA", "PA", "RGBa", "La")
 _FIX_IMAGE = "give a JPEG, PNG, BMP, TIFF or WebP image"
@@ -51,6 +63,32 @@ _FIX_IMAGE = "give a JPEG, PNG, BMP, TIFF or WebP image"
 
 class ImageFileError(InputFileError):
     """A photo or mask that cannot be used: missing, not an image, truncated, wrong size, empty mask."""
+
+
+def orientation_of(image) -> int:
+    """EXIF orientation (1..8) of an open PIL image; 1 when absent or invalid."""
+    value = image.getexif().get(ORIENTATION_TAG, 1)
+    try:
+        value = int(value)
+    except (TypeError, ValueError):
+        return 1
+    return value if 1 <= value <= 8 else 1
+
+
+def apply_orientation(image, orientation: int):
+    """A new PIL image: ``image`` turned as EXIF ``orientation`` prescribes (1 = unchanged copy)."""
+    from PIL import ImageOps
+
+    if not 1 <= int(orientation) <= 8:
+        raise ValueError(f"orientation must be in 1..8, got {orientation!r}")
+    out = image.copy()
+    out.getexif()[ORIENTATION_TAG] = int(orientation)  # getexif() is cached, exif_transpose reads the same object
+    return ImageOps.exif_transpose(out)
+
+
+def oriented_size(width: int, height: int, orientation: int) -> tuple[int, int]:
+    """(width, height) of an image stored as width x height after applying ``orientation``."""
+    return (height, width) if orientation in SWAPPING_ORIENTATIONS else (width, height)
 
 
 @dataclass(frozen=True)
@@ -71,6 +109,11 @@ class PhotoInfo:
     mode: str
     exif: object
     may_have_alpha: bool = False
+
+    def as_stored(self) -> "PhotoInfo":
+        """This header with its EXIF orientation ignored: load_upright then gives the stored pixels
+        (for data sets whose annotations were made on them, e.g. Pix3D records of the stored size)."""
+        return dataclasses.replace(self, orientation=1, size=self.stored_size)
 
 
 @dataclass
@@ -188,11 +231,11 @@ def load_upright(info: PhotoInfo, scale: int = 1) -> Upright:
 
 
 def rgb_array(image) -> np.ndarray:
-    """(H, W, 3) uint8 RGB of a PIL image of any mode (16-bit grey scaled by 255/65535, alpha dropped)."""
+    """(H, W, 3) uint8 RGB of a PIL image of any mode (module docstring: 16-bit keeps the high byte, alpha dropped)."""
     mode = image.mode
     if mode in _SIXTEEN_BIT_MODES:
-        grey = np.asarray(image).astype(np.float64)
-        grey = np.clip(np.round(grey / 257.0), 0, 255).astype(np.uint8)
+        grey = np.asarray(image).astype(np.int64)
+        grey = np.clip(grey >> 8, 0, 255).astype(np.uint8)
         return np.ascontiguousarray(np.repeat(grey[..., None], 3, axis=2))
     if mode == "F":
         grey = np.asarray(image).astype(np.float64)
@@ -204,7 +247,13 @@ def rgb_array(image) -> np.ndarray:
 
 def photo_alpha_mask(image) -> np.ndarray | None:
     """(H, W) bool alpha > 127 of a PIL image with transparency; None without alpha or when fully opaque."""
-    return alpha_mask(image, ALPHA_THRESHOLD)
+    has_alpha = image.mode in _ALPHA_MODES or (image.mode in ("P", "L", "RGB") and "transparency" in image.info)
+    if not has_alpha:
+        return None
+    alpha = np.asarray(image.convert("RGBA"))[..., 3]
+    if alpha.min() == 255:
+        return None
+    return alpha > ALPHA_THRESHOLD
 
 
 def mask_values(image, lossy: bool) -> np.ndarray:

@@ -13,14 +13,17 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+from pc_from_image.data.sources import parse_data_spec
 from pc_from_image.devices import DEVICES
 from pc_from_image.overrides import parse_assignments, with_overrides  # noqa: F401  (parse_assignments: the CLI imports it from here)
 
 STAGES = ("depth", "completion", "joint", "psgn", "pcn")
 PRELOADS = ("memory", "memmap", "lazy")
 LR_SCHEDULES = ("constant", "cosine")
+TRAIN_DATA_KINDS = ("synth",)  # training needs the rendered sets' depth and GT points
 
 
 @dataclass
@@ -28,7 +31,7 @@ class TrainConfig:
     """One training run: what to train, on which data, for how long, where to write it."""
 
     stage: str = "joint"  # depth | completion | joint | psgn | pcn (docs/training.md)
-    data: str = ""  # data set folder (manifest.json, as written by `pcfi synth`)
+    data: str = ""  # --data: a rendered data set, DIR or synth:DIR (manifest.json, as `pcfi synth` / `pcfi render` write; data.sources grammar)
     out: str = ""  # run folder: last.pt, best.pt, log.jsonl, config.json
     preset: str = "cpu"  # model preset name (pc_from_image.config.PRESETS)
     overrides: dict[str, Any] = field(default_factory=dict)  # dotted model-config keys -> value, e.g. depth.width
@@ -58,12 +61,15 @@ class TrainConfig:
     resume: bool = False  # continue OUT/last.pt at its step with its optimizer and RNG state
     progress: bool = True  # show the rich progress bar (rank 0 only)
 
+    def data_root(self) -> Path:
+        """The data set folder ``data`` names; ValueError naming the accepted forms (data.sources)."""
+        return parse_data_spec(self.data, TRAIN_DATA_KINDS).root
+
     def validate(self) -> "TrainConfig":
         """Check every field; returns self. Raises ValueError with the offending field and value."""
         if self.stage not in STAGES:
             raise ValueError(f"stage must be one of {STAGES}, got {self.stage!r}")
-        if not self.data:
-            raise ValueError("data: a data set folder is required")
+        self.data_root()
         if not self.out:
             raise ValueError("out: a run folder is required")
         if int(self.steps) < 0:

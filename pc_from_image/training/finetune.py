@@ -25,22 +25,24 @@ unlabeled images (the starting weights are scored too, at step 0). last.pt, log.
 config.json and ``resume`` are the loop's own; the checkpoints are ordinary "pipeline"
 checkpoints of stage "finetune" that `pcfi reconstruct` and `pcfi evaluate` load.
 
-Rehearsal (``source`` = synth:DIR, the labelled set the model was trained on): every step adds the
+Rehearsal (``source`` = DIR or synth:DIR, the labelled set the model was trained on): every step adds the
 supervised joint loss of one source batch, with the loss weights the start was trained with, to
 ``target_weight`` x the self-supervised loss. It stops the forgetting of the source domain; with
 target_weight 0 it is the control (rehearsal alone). docs/results.md section 6c measures both.
 
-Data sources (``FinetuneConfig.data`` = KIND:PATH):
+Data sources (``FinetuneConfig.data``, the --data grammar of data.sources):
     folder:DIR   photos + masks, paired as data.adapters.folder documents, each one made into the
                  network input by inference.prepare, i.e. exactly what `pcfi reconstruct` feeds
                  the network (EXIF orientation, io.images mask rules, focal length from the
-                 options / EXIF / default, crop margin, resize, normalisation)
+                 options / EXIF / default, crop margin, resize, normalisation); ``mask`` "auto"
+                 gives a photo without a mask file or alpha channel the GrabCut mask of
+                 `pcfi reconstruct --mask auto` (inference.prepare.auto_mask)
     pix3d:ROOT   the train split (first ``pix3d_train_count`` records of ``pix3d_category``) of a
                  Pix3D tree: photo, mask and K (focal_length, 32 mm sensor) only, cropped as
                  Pix3DDataset crops (the framing `pcfi evaluate` scores on); the models are not read
-    synth:DIR    the train split of a `pcfi synth` data set: its rendered images, masks and exact
-                 cameras (the depth and GT samples are decoded with the object file by the reader
-                 and dropped before an item is built) — for the domain-shift experiment
+    synth:DIR    (or a bare DIR) the train split of a rendered data set: its rendered images,
+                 masks and exact cameras (the depth and GT samples are decoded with the object file
+                 by the reader and dropped before an item is built) — for the domain-shift experiment
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ from torch import nn
 from torch.utils.data import Dataset, DistributedSampler, Subset, default_collate
 
 from pc_from_image.config import ModelConfig
+from pc_from_image.data.sources import DataSpec, parse_data_spec
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
 from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
 from pc_from_image.training.config import DEVICES, LR_SCHEDULES
@@ -67,20 +70,14 @@ from pc_from_image.training.loop import LAST, TrainResult, _Run, epoch_batches, 
 from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_weights
 
 STAGE = "finetune"
-DATA_KINDS = ("folder", "pix3d", "synth")
+DATA_KINDS = ("folder", "pix3d", "synth")  # the --data kinds fine-tuning takes (data.sources)
+SOURCE_KINDS = ("synth",)  # --source: labelled, so a rendered data set
+MASK_MODES = ("file", "auto")  # FinetuneConfig.mask: a folder photo's mask file / alpha only, or GrabCut where it has neither
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
 WEIGHT_NAMES = tuple(FINETUNE_WEIGHTS)  # L_d, L_p (the paper's eqs. 2, 3) and silhouette coverage (ours)
 # FinetuneConfig.train -> the sub-networks that adapt (parameter-name prefixes; "" = all).
 TRAIN_CHOICES = {"decoder": ("depth_net.decoder", "depth_net.head"), "depth": ("depth_net",), "completion": ("completion",), "all": ("",)}
 ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
-
-
-def parse_data_spec(spec: str) -> tuple[str, Path]:
-    """"folder:DIR" / "pix3d:ROOT" / "synth:DIR" -> (kind, path); ValueError naming the forms."""
-    kind, sep, path = str(spec).partition(":")
-    if not sep or kind not in DATA_KINDS or not path:
-        raise ValueError(f"data must be KIND:PATH with KIND one of {', '.join(DATA_KINDS)} (e.g. folder:photos/), got {spec!r}")
-    return kind, Path(path)
 
 
 def held_out_indices(n_items: int, fraction: float) -> list[int]:
@@ -98,7 +95,7 @@ def held_out_indices(n_items: int, fraction: float) -> list[int]:
 class FinetuneConfig:
     """One fine-tuning run (`pcfi finetune`); the field names the loop reads are TrainConfig's."""
 
-    data: str = ""  # KIND:PATH: folder:DIR, pix3d:ROOT or synth:DIR (module docstring)
+    data: str = ""  # --data: folder:DIR, pix3d:ROOT, or DIR / synth:DIR (a rendered data set); module docstring
     weights: str | None = None  # checkpoint to start from: a joint- (or finetune-) stage grid model; optional with resume
     out: str = ""  # run folder: last.pt, best.pt, log.jsonl, config.json
     steps: int = 200  # optimizer steps to reach (a resumed run continues up to this step)
@@ -125,9 +122,10 @@ class FinetuneConfig:
     focal_mm: float | None = None  # folder: focal length in mm, with sensor_mm
     sensor_mm: float | None = None  # folder: sensor extent along the upright photo's width, mm
     fov_deg: float | None = None  # folder: horizontal field of view when EXIF gives no focal length
+    mask: str = "file"  # folder: "file" (a photo needs a mask file or alpha channel) | "auto" (else GrabCut, as `pcfi reconstruct --mask auto`)
     pix3d_category: str = "chair"  # pix3d: the category whose train records are used
     pix3d_train_count: int = 3000  # pix3d: the first this many records of the category (JSON order) are train (paper: 3000)
-    source: str = ""  # synth:DIR: labelled source-domain data (the set the model was trained on) whose supervised loss is added every step; "" = off
+    source: str = ""  # DIR / synth:DIR: labelled source-domain data (the set the model was trained on) whose supervised loss is added every step; "" = off
     source_weight: float = 1.0  # multiplier of the source batch's supervised loss (the joint stage's terms, as the start was trained)
     source_batch_size: int = 0  # source views per step; 0 = batch_size
     # multiplier of the self-supervised loss; 0 with a source = rehearsal alone (the control). 100 because the
@@ -145,9 +143,17 @@ class FinetuneConfig:
     def focal(self) -> FocalOptions:
         return FocalOptions(self.focal_px, self.focal_mm, self.sensor_mm, self.fov_deg)
 
+    def data_spec(self) -> DataSpec:
+        """``data`` parsed (data.sources); ValueError naming the forms fine-tuning takes."""
+        return parse_data_spec(self.data, DATA_KINDS)
+
     def validate(self) -> "FinetuneConfig":
         """Check every field; returns self. Raises ValueError with the offending field and value."""
-        parse_data_spec(self.data)
+        spec = self.data_spec()
+        if self.mask not in MASK_MODES:
+            raise ValueError(f"mask must be one of {MASK_MODES}, got {self.mask!r}")
+        if self.mask == "auto" and spec.kind != "folder":
+            raise ValueError(f"mask 'auto' is for folder:DIR photos; {spec.kind} data carries its own masks (drop --mask auto)")
         if not self.out:
             raise ValueError("out: a run folder is required")
         if not self.weights and not self.resume:
@@ -189,9 +195,7 @@ class FinetuneConfig:
         if self.source_batch_size < 0:
             raise ValueError(f"source_batch_size must be >= 0 (0 = batch_size), got {self.source_batch_size}")
         if self.source:
-            kind, _ = parse_data_spec(self.source)
-            if kind != "synth":
-                raise ValueError(f"source must be synth:DIR (a labelled `pcfi synth` data set), got {self.source!r}")
+            parse_data_spec(self.source, SOURCE_KINDS, option="--source")
         if not (self.target_weight or (self.source and self.source_weight)):
             raise ValueError("target_weight is 0 and there is no source loss; nothing to minimise")
         self.focal().validate()
@@ -244,7 +248,7 @@ def _normalise(image01: torch.Tensor, pre: Preprocessing) -> torch.Tensor:
 class UnlabeledViews(Dataset):
     """The unlabeled images of a data source as network inputs, for the refinement losses.
 
-    kind, path: parse_data_spec's; pre: the checkpoint's preprocessing (S, mean / std, margin);
+    kind, path: FinetuneConfig.data_spec()'s; pre: the checkpoint's preprocessing (S, mean / std, margin);
     cfg: the folder focal options and the Pix3D split. Item: image (3, S, S) float32 normalised,
     mask (1, S, S) bool, K (4,) float32 [fx, fy, cx, cy] of the S x S crop, silhouette_dt (S, S)
     float32 (losses.refinement.silhouette_distance of the mask), index (int64). Nothing else:
@@ -259,9 +263,15 @@ class UnlabeledViews(Dataset):
         if kind == "folder":
             from pc_from_image.data.adapters.folder import FolderConfig, FolderDataset
 
-            self.source: Dataset = FolderDataset(
-                path, FolderConfig(preprocessing=pre, focal_px=cfg.focal_px, focal_mm=cfg.focal_mm, sensor_mm=cfg.sensor_mm, fov_deg=cfg.fov_deg)
+            folder = FolderConfig(
+                preprocessing=pre,
+                missing_mask="auto" if cfg.mask == "auto" else "error",
+                focal_px=cfg.focal_px,
+                focal_mm=cfg.focal_mm,
+                sensor_mm=cfg.sensor_mm,
+                fov_deg=cfg.fov_deg,
             )
+            self.source: Dataset = FolderDataset(path, folder)
         elif kind == "pix3d":
             from pc_from_image.data.adapters.pix3d import Pix3DConfig, Pix3DDataset
             from pc_from_image.data.adapters.view_crop import CropConfig
@@ -272,7 +282,11 @@ class UnlabeledViews(Dataset):
             self.source = Pix3DDataset(path, "train", cfg.pix3d_category, p3d)
         else:
             from pc_from_image.data.dataset import SynthDataset
+            from pc_from_image.data.format import MANIFEST_NAME
 
+            if Path(path).is_dir() and not (Path(path) / MANIFEST_NAME).is_file():
+                # A bare DIR is a rendered set; a folder of photos needs its prefix.
+                raise FileNotFoundError(f"{path}: no {MANIFEST_NAME}, so not a rendered data set; for photos + masks give --data folder:{path}")
             self.source = SynthDataset(path, "train", preload=False, n_points=1)
         if len(self.source) == 0:
             raise ValueError(f"{kind}:{path} holds no training images")
@@ -382,9 +396,9 @@ class _FinetuneRun(_Run):
     def _data(self) -> None:
         cfg = self.cfg
         self._source_data()
-        kind, path = parse_data_spec(cfg.data)
+        spec = cfg.data_spec()
         pre = Preprocessing.from_checkpoint(self.model_cfg.preprocessing())
-        views = UnlabeledViews(kind, path, pre, cfg)
+        views = UnlabeledViews(spec.kind, spec.root, pre, cfg)
         held = held_out_indices(len(views), cfg.val_fraction)
         rest = sorted(set(range(len(views))) - set(held))
         self.train_set = Subset(views, rest)
@@ -411,7 +425,7 @@ class _FinetuneRun(_Run):
         if "source_loss_weights" not in self.origin:
             raise ValueError(f"source: the run in {self.out} was started without a source set; resume it without --source")
         self.source_weights = LossWeights.from_dict(self.origin["source_loss_weights"])
-        _, path = parse_data_spec(cfg.source)
+        path = parse_data_spec(cfg.source, SOURCE_KINDS, option="--source").root
         self.source_set = labelled_samples(path, "train", self.model_cfg, self.source_weights, None, True, int(self.origin["source_gt_points"]))
         self.source_sampler = DistributedSampler(self.source_set, num_replicas=1, rank=0, shuffle=True, seed=cfg.seed + 1, drop_last=True)
         self.source_batch = cfg.source_batch_size or cfg.batch_size

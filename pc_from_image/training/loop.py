@@ -357,8 +357,8 @@ class _Run:
         if cfg.completion_cache:
             self.train_set, val_set = self._cached_completion_sets()
         else:
-            self.train_set = labelled_samples(cfg.data, "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
-            val_set = labelled_samples(cfg.data, "val", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
+            self.train_set = labelled_samples(cfg.data_root(), "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
+            val_set = labelled_samples(cfg.data_root(), "val", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
         picked = evenly_spaced(len(val_set), cfg.val_items)
         self.val_count = len(picked)
         self.val_set = Subset(val_set, picked[self.ctx.rank :: self.ctx.world_size])
@@ -383,8 +383,8 @@ class _Run:
         sets = []
         for split, per_object in (("train", cfg.cache_views), ("val", 1)):
             spec = cc.CacheSpec(
-                data=str(cfg.data), split=split, grid_k=self.model_cfg.completion.grid_k, views_per_object=per_object,
-                target_points=min(_stored_points(cfg.data), cc.TARGET_POINTS), points=cfg.gt_points,
+                data=str(cfg.data_root()), split=split, grid_k=self.model_cfg.completion.grid_k, views_per_object=per_object,
+                target_points=min(_stored_points(cfg.data_root()), cc.TARGET_POINTS), points=cfg.gt_points,
                 max_encoded_points=self.model_cfg.completion.max_encoded_points, input_size=self.model_cfg.depth.input_size,
                 depth_from=str(cfg.cache_depth_from),
             )

@@ -55,6 +55,12 @@ def test_json_output_matches_the_file(setup, tmp_path):
     assert printed["tables"] == stored["tables"] and printed["header"] == stored["header"]
 
 
+def test_synth_prefix_names_the_same_data_set_as_the_bare_folder(setup):
+    data, joint, _ = setup
+    bare, prefixed = (json.loads(_run("--weights", joint, "--data", d, "--limit", 1, "--json", *FAST).stdout) for d in (data, f"synth:{data}"))
+    assert prefixed["tables"] == bare["tables"] and prefixed["header"]["data"] == bare["header"]["data"]
+
+
 def test_bad_weights_are_one_line_errors(setup, tmp_path):
     data, joint, _ = setup
     junk = tmp_path / "junk.pt"
@@ -72,6 +78,7 @@ def test_bad_weights_are_one_line_errors(setup, tmp_path):
         (["--data", "{tmp}/nowhere"], "no such data set folder"),
         (["--data", "{tmp}"], "manifest"),
         (["--data", "pix3d:{tmp}/nowhere"], "no such Pix3D folder"),
+        (["--data", "folder:{tmp}"], "--data folder:{tmp}: this command takes DIR or synth:DIR"),
         (["--split", "train"], "holds no views"),
         (["--limit", "-3"], "limit must be an integer >= 0"),
         (["--tau", "0"], "fscore_tau must be a positive distance"),
@@ -83,6 +90,7 @@ def test_bad_data_and_options_are_one_line_errors(setup, tmp_path, extra, messag
     args = ["--weights", joint, *(["--data", data] if "--data" not in extra else []), *extra, *FAST]
     res = _run(*args)
     assert res.exit_code == 2, res.output
+    message = message.replace("{tmp}", str(tmp_path))
     assert len(res.stderr.strip().splitlines()) == 1 and message in res.stderr, res.stderr
     assert res.stderr.startswith("error: ")
 

@@ -1,4 +1,5 @@
-"""`pcfi finetune` options as a new user meets them: the default weights, the help text."""
+"""`pcfi finetune` options as a new user meets them: the default weights, the help text (--mask auto runs in
+tests/training/test_finetune.py, which has a checkpoint to start from)."""
 
 from __future__ import annotations
 
@@ -22,3 +23,5 @@ def test_help_names_the_default_terms():
     text = "".join(res.stdout.split())  # click may wrap at a hyphen
     assert "silhouettetermsL_p+coverage" in text and "L_dandL_p" not in text
     assert "default$PCFI_WEIGHTS,elsetheshippedweights/pcfi-cpu-surface-synth13.pt" in text
+    assert "--maskfile|auto" in text and "asreconstruct--maskautodoes" in text.replace("`", "").replace("pcfi", "")
+    assert "--datafolder:DIR|pix3d:ROOT|DIR" in text

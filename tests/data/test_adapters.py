@@ -21,7 +21,6 @@ from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
 from pc_from_image.data.adapters.folder import FolderConfig, FolderDataset
-from pc_from_image.data.adapters.images import apply_orientation
 from pc_from_image.data.adapters.meshes import load_part_mesh, normalise_to_unit_sphere
 from pc_from_image.data.adapters.pix3d import (
     Pix3DConfig,
@@ -45,6 +44,7 @@ from pc_from_image.data.config import SynthConfig
 from pc_from_image.data.dataset import SynthDataset
 from pc_from_image.data.format import read_manifest, read_object
 from pc_from_image.geometry.crop import mask_bbox
+from pc_from_image.io.images import apply_orientation
 
 runner = CliRunner(env={"COLUMNS": "160"})
 CHAIR, PLANE = SYNSETS["chair"], SYNSETS["airplane"]
@@ -599,9 +599,9 @@ def test_apply_orientation_matches_pillow_on_files(tmp_path):
 
 def test_folder_requires_masks_and_lists_the_unmasked(folder):
     save(photo(l_mask(40, 30)), folder / "nomask.jpg")
-    with pytest.raises(ValueError, match="nomask.jpg.*add a mask for each, or move them out of the folder") as err:
+    with pytest.raises(ValueError, match="nomask.jpg.*add a mask for each, move them out of the folder, or pass --mask auto") as err:
         FolderDataset(folder)
-    assert "FolderConfig" not in str(err.value)  # no knob a command-line user cannot set
+    assert "FolderConfig" not in str(err.value) and "missing_mask" not in str(err.value)  # no knob a command-line user cannot set
     with pytest.warns(UserWarning, match="nomask.jpg"):
         ds = FolderDataset(folder, FolderConfig(missing_mask="skip"))
     assert [e.image.relative_to(folder).as_posix() for e in ds.entries] == [

@@ -33,7 +33,8 @@ def chain(tiny_data, tiny_overrides, tmp_path_factory):
         previous = stage
     for stage in ("psgn", "pcn"):
         # psgn also exercises bf16 autocast and the wall-clock checkpoint timer (every step here).
-        extra = ["--init-from", str(root / "depth" / "last.pt")] if stage == "pcn" else ["--amp", "--checkpoint-every-s", "1e-9"]
+        # pcn names its data set synth:DIR (the later --data wins): the prefixed form trains like the bare folder.
+        extra = ["--init-from", str(root / "depth" / "last.pt"), "--data", f"synth:{tiny_data}"] if stage == "pcn" else ["--amp", "--checkpoint-every-s", "1e-9"]
         results[stage] = _train(["--stage", stage, "--out", str(root / stage), *base, *extra])
     return root, results
 
@@ -92,6 +93,7 @@ def test_cli_errors_are_one_line(tiny_data, tmp_path):
         (["--weight", "chamfer"], "--weight: expected KEY=VALUE"),
         (["--resume"], "--resume was given but the run folder has no last.pt"),
         (["--init-from", str(tmp_path / "missing.pt")], "missing.pt: no such checkpoint file"),
+        (["--data", "pix3d:somewhere"], "--data pix3d:somewhere: this command takes DIR or synth:DIR"),
     ]
     for extra, message in cases:
         res = runner.invoke(app, ["train", "--data", str(tiny_data), "--out", str(tmp_path / "r"), "--no-progress", *extra])

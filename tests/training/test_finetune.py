@@ -13,6 +13,7 @@ from PIL import Image
 from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
+from pc_from_image.data.sources import DataSpec
 from pc_from_image.training.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from pc_from_image.losses.joint import LossWeights
 from pc_from_image.training.config import TrainConfig
@@ -22,7 +23,6 @@ from pc_from_image.training.finetune import (
     UnlabeledViews,
     finetune,
     held_out_indices,
-    parse_data_spec,
 )
 from pc_from_image.training.loop import train
 
@@ -171,10 +171,11 @@ def test_held_out_slice_and_config_errors():
     assert held_out_indices(8, 0.25) == [0, 7] and len(held_out_indices(3, 0.01)) == 1
     with pytest.raises(ValueError, match="leaving none"):
         held_out_indices(1, 0.5)
-    assert parse_data_spec("pix3d:/data/pix3d") == ("pix3d", Path("/data/pix3d"))
-    for bad in ("photos/", "images:x", "folder:"):
-        with pytest.raises(ValueError, match="KIND:PATH"):
-            parse_data_spec(bad)
+    assert FinetuneConfig(data="pix3d:/data/pix3d").data_spec() == DataSpec("pix3d", Path("/data/pix3d"))
+    assert FinetuneConfig(data="photos/").data_spec() == DataSpec("synth", Path("photos"))  # a bare DIR is a rendered set
+    for bad, message in (("images:x", "unknown prefix 'images:'"), ("folder:", "folder:DIR needs a folder of photos")):
+        with pytest.raises(ValueError, match=message):
+            FinetuneConfig(data=bad, weights="w", out="o").validate()
     with pytest.raises(ValueError, match="need ground truth"):
         FinetuneConfig(data="folder:x", weights="w", out="o", loss_weights={"chamfer": 1.0}).validate()
     with pytest.raises(ValueError, match="all 0"):
@@ -304,8 +305,8 @@ def test_unusable_starting_checkpoints_are_refused_in_one_line(photos, tiny_over
         lines = [line for line in res.output.splitlines() if line.strip()]
         assert res.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], res.output
         assert str(path) in lines[0]
-    res = runner.invoke(app, ["finetune", "--data", str(photos), "--weights", "w.pt", "--out", str(tmp_path / "o")])
-    assert res.exit_code == 2 and "KIND:PATH" in res.output
+    res = runner.invoke(app, ["finetune", "--data", "images:x", "--weights", "w.pt", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "unknown prefix 'images:'" in res.output
     res = runner.invoke(app, ["finetune", "--data", f"folder:{photos}", "--weights", "w.pt", "--out", str(tmp_path / "o"),
                               "--weight", "partial_to_full=1,chamfer=1"])
     assert res.exit_code == 2 and "need ground truth" in res.output
@@ -356,7 +357,7 @@ def test_source_rehearsal_adds_the_supervised_loss_of_a_labelled_batch_and_resum
 
 def test_source_options_are_validated():
     base = dict(data="folder:x", weights="w", out="o")
-    with pytest.raises(ValueError, match="source must be synth:DIR"):
+    with pytest.raises(ValueError, match="--source folder:y: this command takes DIR or synth:DIR"):
         FinetuneConfig(**base, source="folder:y").validate()
     with pytest.raises(ValueError, match="nothing to minimise"):
         FinetuneConfig(**base, target_weight=0.0).validate()
@@ -366,4 +367,45 @@ def test_source_options_are_validated():
         FinetuneConfig(**base, source="synth:y", source_batch_size=-2).validate()
     FinetuneConfig(**base, source="synth:y", target_weight=0.0).validate()
     res = runner.invoke(app, ["finetune", "--data", "folder:x", "--weights", "w.pt", "--out", "o", "--source", "pix3d:y"])
-    assert res.exit_code == 2 and "source must be synth:DIR" in res.output
+    assert res.exit_code == 2 and "--source pix3d:y: this command takes DIR or synth:DIR" in res.output
+
+
+def test_mask_auto_gives_unmasked_photos_the_mask_reconstruct_guesses(photos, joint_ckpt, tmp_path):
+    """--mask auto: a folder photo with neither mask file nor alpha gets `pcfi reconstruct --mask auto`'s
+    GrabCut mask; without it the run stops in one line that names the option."""
+    import shutil
+
+    from pc_from_image.inference.prepare import AUTO, Preprocessing, prepare
+
+    folder = tmp_path / "photos"
+    shutil.copytree(photos, folder)
+    for name in ("v1.png", "v5.png"):
+        (folder / "masks" / name).unlink()
+    out = tmp_path / "run"
+    args = ["finetune", "--data", f"folder:{folder}", "--weights", str(joint_ckpt), "--out", str(out), "--steps", "1",
+            "--batch-size", "2", "--val-fraction", "0.25", "--eval-every", "0", "--no-progress"]
+    res = runner.invoke(app, args)
+    lines = [line for line in res.output.splitlines() if line.strip()]
+    assert res.exit_code == 2 and len(lines) == 1 and "v1.png, v5.png" in lines[0] and "pass --mask auto" in lines[0], res.output
+    assert "FolderConfig" not in lines[0] and "missing_mask" not in lines[0]
+    res = runner.invoke(app, [*args, "--mask", "auto"])
+    assert res.exit_code == 0 and (out / "last.pt").is_file(), res.output
+    assert json.loads((out / "config.json").read_text())["train"]["mask"] == "auto"
+    pre = Preprocessing.from_checkpoint(load_checkpoint(joint_ckpt)["preprocessing"])
+    views = UnlabeledViews("folder", folder, pre, FinetuneConfig(mask="auto"))
+    for name in ("v1.png", "v5.png"):
+        i = next(k for k, e in enumerate(views.source.entries) if e.image.name == name)
+        ref = prepare(folder / name, AUTO, preprocessing=pre)  # what `pcfi reconstruct --mask auto` feeds the network
+        assert ref.mask_source == "auto" and ref.mask.any()
+        assert np.array_equal(views[i]["mask"][0].numpy(), ref.mask) and np.array_equal(views[i]["image"].numpy(), ref.image)
+    res = runner.invoke(app, ["finetune", "--data", "pix3d:x", "--weights", "w.pt", "--out", "o", "--mask", "auto"])
+    assert res.exit_code == 2 and "mask 'auto' is for folder:DIR photos" in res.output
+    res = runner.invoke(app, ["finetune", "--data", "folder:x", "--weights", "w.pt", "--out", "o", "--mask", "grabcut"])
+    assert res.exit_code == 2 and "mask must be one of ('file', 'auto')" in res.output
+
+
+def test_a_bare_folder_of_photos_is_pointed_to_its_prefix(photos, joint_ckpt, tmp_path):
+    res = runner.invoke(app, ["finetune", "--data", str(photos), "--weights", str(joint_ckpt), "--out", str(tmp_path / "r"), "--no-progress"])
+    lines = [line for line in res.output.splitlines() if line.strip()]
+    assert res.exit_code == 2 and len(lines) == 1, res.output
+    assert lines[0] == f"error: {photos}: no manifest.json, so not a rendered data set; for photos + masks give --data folder:{photos}"

@@ -4,8 +4,8 @@
     pix3d.py      Pix3D (pix3d.json): Pix3DDataset, the chair subset with GT in the view object frame
     folder.py     a plain folder of photos + masks: FolderDataset (unlabeled)
     meshes.py     OBJ loading with part ids (trimesh scenes), shared by ShapeNet and Pix3D
-    images.py     photo / mask decoding and EXIF orientation (Pillow)
     view_crop.py  square crop around the mask, resized to S, carrying K (geometry.crop)
 
+Photos and masks are decoded by io.images, the one reader `pcfi reconstruct` uses too.
 Nothing is imported here: each module pulls in only what it needs (torch only for the Datasets).
 """

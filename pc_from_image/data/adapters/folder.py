@@ -4,7 +4,9 @@ Pairing, for a photo DIR/x.jpg (any of IMAGE_EXTENSIONS, searched recursively):
     1. DIR/masks/x.png          2. DIR/x_mask.png          3. the photo's own alpha channel
 (the first that exists wins; an alpha channel that is fully opaque is no mask). Files inside a
 `masks` folder and `*_mask.png` files are never photos themselves. Photos without any mask are
-an error listing them (FolderConfig.missing_mask = "error") or skipped with a warning ("skip").
+an error listing them (FolderConfig.missing_mask = "error"), skipped with a warning ("skip"), or
+given the GrabCut mask `pcfi reconstruct --mask auto` guesses ("auto": inference.prepare.auto_mask,
+the same function, so both commands see the same mask).
 
 Everything after the pairing is `pcfi reconstruct`'s own code, so an item is exactly what the
 reconstruction feeds the network: ``inference.prepare.prepare`` (EXIF orientation, the mask
@@ -25,13 +27,14 @@ import torch
 from torch.utils.data import Dataset
 
 from pc_from_image.geometry.camera import Intrinsics
-from pc_from_image.inference.prepare import FocalOptions, Preprocessing, prepare
+from pc_from_image.inference.prepare import AUTO, FocalOptions, Preprocessing, auto_mask, prepare
+from pc_from_image.inference.sources import open_photo
 from pc_from_image.io.images import ImageFileError, load_upright, mask_from_file, photo_alpha_mask, probe_photo, rgb_array
 
 IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 MASK_DIR = "masks"
 MASK_SUFFIX = "_mask"
-MISSING_MASK_RULES = ("error", "skip")
+MISSING_MASK_RULES = ("error", "skip", "auto")
 
 
 def _unit_preprocessing() -> Preprocessing:
@@ -44,7 +47,7 @@ class FolderConfig:
 
     preprocessing: Preprocessing = field(default_factory=_unit_preprocessing)  # S, mean / std, crop margin (mean 0, std 1: images in [0, 1])
     recursive: bool = True  # search sub-folders too
-    missing_mask: str = "error"  # photos without a mask: "error" (listing them) or "skip" (with a warning)
+    missing_mask: str = "error"  # photos without a mask: "error" (listing them), "skip" (with a warning) or "auto" (GrabCut, as reconstruct --mask auto)
     focal_px: float | None = None  # focal length in pixels of the upright photo, for every photo
     focal_mm: float | None = None  # focal length in mm (with sensor_mm), for every photo
     sensor_mm: float | None = None  # sensor extent along the upright photo's width, mm
@@ -64,10 +67,10 @@ class FolderConfig:
 
 @dataclass(frozen=True)
 class FolderEntry:
-    """One photo and where its mask comes from: mask = a file, or None for the alpha channel."""
+    """One photo and where its mask comes from."""
 
-    image: Path
-    mask: Path | None
+    image: Path  # the photo file
+    mask: Path | str | None  # its mask file, None for its alpha channel, or AUTO for GrabCut (missing_mask "auto")
 
 
 def _is_mask_file(path: Path, root: Path) -> bool:
@@ -122,6 +125,8 @@ class FolderDataset(Dataset):
                 entries.append(FolderEntry(photo, mask))
             elif _has_alpha_mask(photo):
                 entries.append(FolderEntry(photo, None))
+            elif self.config.missing_mask == "auto":
+                entries.append(FolderEntry(photo, AUTO))
             else:
                 unmasked.append(photo)
         self.unmasked = unmasked
@@ -133,8 +138,8 @@ class FolderDataset(Dataset):
                 f"or an alpha channel): {listed}{more}"
             )
             if self.config.missing_mask == "error":
-                # The fix a command-line user can apply; Python callers also have missing_mask="skip".
-                raise ValueError(msg + "; add a mask for each, or move them out of the folder")
+                # The fixes a command-line user can apply (`pcfi finetune --mask auto` sets missing_mask="auto").
+                raise ValueError(msg + "; add a mask for each, move them out of the folder, or pass --mask auto (GrabCut guesses one)")
             warnings.warn(msg + "; skipped", stacklevel=2)
         if not entries:
             raise ValueError(f"{self.root}: no photo with a mask found")
@@ -153,6 +158,8 @@ class FolderDataset(Dataset):
             mask = photo_alpha_mask(up.image)
             if mask is None:
                 raise ImageFileError(entry.image, "alpha channel is fully opaque (no mask)", "give a mask file")
+        elif entry.mask == AUTO:
+            mask = auto_mask(open_photo(entry.image), up)
         else:
             mask = mask_from_file(entry.mask, info)
         w, h = info.size

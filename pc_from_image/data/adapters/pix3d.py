@@ -14,6 +14,11 @@ R-CNN's Pix3D code uses the same frame (it projects x and y with negated signs).
 default sensor fit 'AUTO' would apply the 32 mm to the longer side instead, which differs for
 portrait photos; `Pix3DConfig.sensor_fit` chooses.
 
+Photos and masks are decoded by io.images, as `pcfi reconstruct` decodes them (EXIF orientation,
+the 16-bit rule, the mask-file rules: lossless grey > 0, JPEG grey > 127, alpha > 127); the one
+difference is the record's say: a photo whose img_size is its stored size keeps its stored pixels
+(the annotations were made on them), whatever its EXIF orientation.
+
 Split (the paper, section 4): among the records of one category, IN JSON ORDER, the first
 `train_count` (3000) are train and the rest (839 for the chair subset) test.
 """
@@ -31,10 +36,10 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from pc_from_image.data.adapters.images import mask_from_image, open_photo, oriented_size, rgb_array
 from pc_from_image.data.adapters.view_crop import CropConfig, CroppedView, crop_to_mask, view_tensors
 from pc_from_image.geometry.camera import CenterParams, Intrinsics
 from pc_from_image.geometry.focal import PIX3D_SENSOR_WIDTH_MM, focal_from_mm, pix3d_focal_px
+from pc_from_image.io.images import load_upright, mask_from_file, probe_photo, rgb_array
 
 PIX3D_TO_OPENCV = np.diag([-1.0, -1.0, 1.0])
 SENSOR_FITS = ("horizontal", "auto")
@@ -55,7 +60,6 @@ class Pix3DConfig:
     n_points: int = 2048  # GT surface samples per item (view object frame)
     render_depth: bool = True  # ray-cast the posed model into the crop for a GT depth map (object units)
     missing_model: str = "error"  # record whose model file is absent: "error", "skip" it, or "keep" it without GT
-    mask_threshold: int = 127  # mask pixel is object if its grey value > threshold
     rotation_tolerance: float = 1e-3  # max |R R^T - I| accepted for rot_mat
     seed: int = 0  # GT sampling seed (per model: SeedSequence(seed, crc32(model path)))
 
@@ -70,8 +74,6 @@ class Pix3DConfig:
             raise ValueError(f"missing_model must be one of {MISSING_MODEL_RULES}, got {self.missing_model!r}")
         if self.n_points < 1:
             raise ValueError(f"n_points must be >= 1, got {self.n_points}")
-        if not 0 <= self.mask_threshold < 255:
-            raise ValueError(f"mask_threshold must be in 0..254, got {self.mask_threshold}")
         if not self.rotation_tolerance > 0:
             raise ValueError(f"rotation_tolerance must be > 0, got {self.rotation_tolerance}")
 
@@ -259,37 +261,22 @@ class Pix3DDataset(Dataset):
     def load_view(self, i: int) -> tuple[dict, np.ndarray, np.ndarray, Intrinsics]:
         """Record i's (record, full rgb (H, W, 3) uint8, full mask (H, W) bool, full-image K).
 
-        The stored pixels are used as they are; only when the record's img_size matches the
-        EXIF-rotated size instead is the photo (and its mask alike) turned upright.
+        Decoded by io.images (module docstring): upright by the photo's EXIF orientation, unless
+        the record's img_size is the stored size, which says the annotations (mask, pose, K) were
+        made on the stored pixels. The mask is read in the photo's grid by io.images.mask_from_file.
         """
-        from PIL import Image
-
-        from pc_from_image.data.adapters.images import apply_orientation
-
         rec = self.records[i]
         img_path = self.root / rec["img"]
-        photo = open_photo(img_path, apply_exif=False)
+        info = probe_photo(img_path)
         w, h = (int(v) for v in rec["img_size"])
-        image = photo.image
-        turn = 1
-        if photo.stored_size != (w, h):
-            if oriented_size(*photo.stored_size, photo.orientation) == (w, h):
-                turn = photo.orientation
-                image = apply_orientation(image, turn)
-            else:
-                raise ValueError(f"{img_path}: image is {photo.stored_size[0]}x{photo.stored_size[1]} but img_size says {w}x{h}")
-        mask_path = self.root / rec["mask"]
-        try:
-            with Image.open(mask_path) as m:
-                m.load()
-                mask_img = apply_orientation(m, turn) if turn != 1 else m.copy()
-        except FileNotFoundError:
-            raise FileNotFoundError(f"{mask_path}: no such mask") from None
-        mask = mask_from_image(mask_img, self.config.mask_threshold)
-        if mask.shape != (h, w):
-            raise ValueError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the image is {w}x{h}")
+        if info.stored_size == (w, h):
+            info = info.as_stored()
+        elif info.size != (w, h):
+            raise ValueError(f"{img_path}: image is {info.stored_size[0]}x{info.stored_size[1]} but img_size says {w}x{h}")
+        rgb = rgb_array(load_upright(info).image)
+        mask = mask_from_file(self.root / rec["mask"], info)
         K = pix3d_intrinsics(float(rec["focal_length"]), w, h, self.config.sensor_fit)
-        return rec, rgb_array(image), mask, K
+        return rec, rgb, mask, K
 
     def __getitem__(self, index: int) -> dict:
         from pc_from_image.data.cameras import ViewCamera
