@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install bench clean-venv
+.PHONY: demo test lint install bench clean-venv
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,6 +23,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# ruff: pyflakes, pycodestyle and import order, configured in pyproject.toml ([tool.ruff]); .ci/run lints before it tests
+lint: $(STAMP)
+	$(BIN)/ruff check pc_from_image tests bench
 
 install: $(STAMP)
 	mkdir -p $(HOME)/.local/bin

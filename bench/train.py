@@ -180,8 +180,8 @@ def data_rows(ctx) -> list[dict]:
 def stage_rows(ctx, stage: str, cached: bool = False) -> list[dict]:
     """Harness unit: samples/s of one training stage (time_stage) on the set data_rows rendered;
     cached: the completion stage on its completion cache (built before the timed steps)."""
-    from bench.rows import make_row
     from bench.measure import self_peak_rss_mb
+    from bench.rows import make_row
 
     ctx.torch()
     data = harness_data(ctx)

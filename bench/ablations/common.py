@@ -41,7 +41,7 @@ def markdown_table(first_col: str, rows: list[tuple[str, dict[str, float | None]
     labels = [label for _, label, _, _ in HEADLINE if any(r.get(label) is not None for _, r in rows)]
     lines = [f"| {first_col} | " + " | ".join(labels) + " |", "|---|" + "---:|" * len(labels)]
     for name, r in rows:
-        cells = ["" if r.get(l) is None else f"{r[l]:.3f}" for l in labels]
+        cells = ["" if r.get(label) is None else f"{r[label]:.3f}" for label in labels]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from common import HEADLINE, headline, markdown_table, run_eval, save_figure, write_report  # noqa: E402
+from common import headline, markdown_table, run_eval, save_figure, write_report  # noqa: E402
 
 PSNRS = (20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0)
 FOCAL_SCALES = (0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3)

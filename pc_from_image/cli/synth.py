@@ -33,8 +33,8 @@ def synth(
     from rich.table import Table
 
     from pc_from_image.data.config import SynthConfig, with_overrides
-    from pc_from_image.overrides import parse_assignments
     from pc_from_image.data.synth import default_categories, synthesize
+    from pc_from_image.overrides import parse_assignments
 
     names = [c.strip() for item in (categories or []) for c in item.split(",") if c.strip()]
     try:

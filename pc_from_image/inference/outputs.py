@@ -22,15 +22,15 @@ import json
 import re
 import time
 from dataclasses import dataclass
-from pathlib import Path, PurePosixPath, PurePath
+from pathlib import Path, PurePath, PurePosixPath
 
 import numpy as np
 
 from pc_from_image import __version__
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN
 from pc_from_image.inference.prepare import Prepared
-from pc_from_image.inference.result import Result
 from pc_from_image.inference.resample import METHODS, resample_indices
+from pc_from_image.inference.result import Result
 
 CLOUD_FORMATS = ("ply", "obj", "npz", "glb")
 FRAMES = ("object", "camera")

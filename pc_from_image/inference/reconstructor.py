@@ -27,7 +27,7 @@ import numpy as np
 from pc_from_image.devices import resolve_device
 from pc_from_image.geometry.camera import CenterParams
 from pc_from_image.inference.colors import ColorRule, point_colors
-from pc_from_image.inference.prepare import FocalOptions, Preprocessing, Prepared, prepare
+from pc_from_image.inference.prepare import FocalOptions, Prepared, Preprocessing, prepare
 from pc_from_image.inference.result import Result
 
 __all__ = ["Reconstructor", "Result", "file_sha256"]

@@ -17,7 +17,6 @@ the grid are ignored. The grid bounds come from the normalisation protocol (metr
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from pc_from_image.metrics.validation import as_cloud
 

@@ -16,7 +16,6 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
 from bench.__main__ import build_result, finish_rows  # noqa: E402
-from bench.measure import run_measured  # noqa: E402
 from bench.report import TITLES, fmt_target, fmt_value, render_markdown  # noqa: E402
 from bench.rows import GROUPS, MACHINE_KEYS, derived_rows, make_row, validate_row  # noqa: E402
 from bench.targets import TARGETS, judge  # noqa: E402

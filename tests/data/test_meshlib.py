@@ -8,7 +8,6 @@ assimp command exists). Nothing is downloaded.
 from __future__ import annotations
 
 import hashlib
-import json
 import zipfile
 from pathlib import Path
 

@@ -7,8 +7,7 @@ import pytest
 
 from pc_from_image.data.shapes import CATEGORIES, generate_shape
 from pc_from_image.data.shapes import primitives as P
-from pc_from_image.data.shapes.variety import (chamfer_squared, nearest_instance_confusion, sample_points,
-                                               spread_and_noise)
+from pc_from_image.data.shapes.variety import chamfer_squared, nearest_instance_confusion, sample_points, spread_and_noise
 
 N_SHAPES = 10  # per category; the first 5 are 1-NN references, the rest queries
 N_REFERENCE = 5

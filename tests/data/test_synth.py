@@ -57,7 +57,7 @@ def test_same_seed_same_bytes_across_runs_and_worker_counts(tmp_path):
     assert a == b
     ma, mb = read_manifest(tmp_path / "a"), read_manifest(tmp_path / "b")
     assert ma["objects"] == mb["objects"] and ma["splits"] == mb["splits"]
-    c = run(tmp_path / "c", small_cfg(seed=4))
+    run(tmp_path / "c", small_cfg(seed=4))
     assert all(files(tmp_path / "c")[k] != v for k, v in a.items())
 
 

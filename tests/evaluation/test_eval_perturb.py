@@ -76,11 +76,10 @@ def _tiny_batch(model, seed=0):
 
 
 def _tiny_model():
-    from tiny_model import TINY_OVERRIDES
-
     from pc_from_image.config import get_preset
     from pc_from_image.models.pipeline import DepthIntermediationNet
     from pc_from_image.training.config import apply_overrides
+    from tiny_model import TINY_OVERRIDES
 
     torch.manual_seed(0)
     return DepthIntermediationNet(apply_overrides(get_preset("cpu"), TINY_OVERRIDES)).eval()

@@ -162,7 +162,6 @@ def test_bad_data_and_options(tmp_path, weights, eval_data):
 
 def test_pix3d_data_under_the_pix3d_protocol(tmp_path, weights, fast_options):
     from evaluation_helpers import make_eval_pix3d
-
     from pc_from_image.data.adapters.pix3d import Pix3DConfig, Pix3DDataset
     from pc_from_image.data.adapters.view_crop import CropConfig
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from inference_helpers import TINY_N, TINY_S, l_shape_photo, make_checkpoint, save_pair
+from inference_helpers import TINY_N, TINY_S, l_shape_photo, save_pair
 from pc_from_image.geometry.camera import Intrinsics
 from pc_from_image.inference.colors import ColorRule, point_colors
 from pc_from_image.inference.prepare import prepare

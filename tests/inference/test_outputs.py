@@ -62,7 +62,6 @@ def test_stem_collisions_get_suffixes():
 def test_collect_jobs_pairs_masks(tmp_path):
     root = tmp_path / "photos"
     a, _ = save_pair(root, "a")  # a_mask.png beside it
-    b = root / "sub" / "b.jpg"
     save_pair(root / "sub", "b", ext=".jpg")
     (root / "sub" / "b_mask.png").unlink()
     masks = tmp_path / "masks"

@@ -1,7 +1,6 @@
 """Point-cloud files: round trips, cross-library reads, atomicity, one-line load errors."""
 
 import os
-
 from pathlib import Path
 
 import numpy as np

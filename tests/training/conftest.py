@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from tiny_model import TINY_OVERRIDES
+
 """A network of a few ten thousand parameters on 32 x 32 crops (N = 64 points)."""
 
 

@@ -36,7 +36,7 @@ def test_every_field_has_a_one_line_doc_and_a_cli_option():
     options = set(inspect.signature(train).parameters)
     renamed = {"overrides": "overrides", "loss_weights": "weights"}
     for f in dataclasses.fields(TrainConfig):
-        line = next(l for l in source.splitlines() if l.strip().startswith(f"{f.name}:"))
+        line = next(row for row in source.splitlines() if row.strip().startswith(f"{f.name}:"))
         assert "#" in line, f"{f.name} has no field doc"
         assert renamed.get(f.name, f.name) in options, f"{f.name} has no CLI option"
 
@@ -86,8 +86,8 @@ def test_apply_overrides_coerces_and_rejects():
 
 
 def test_stage_weights_and_trainable_parts(tiny_overrides):
-    from pc_from_image.training.stages import model_config_for, set_trainable, stage_weights
     from pc_from_image.training.checkpoint import build_model
+    from pc_from_image.training.stages import model_config_for, set_trainable, stage_weights
 
     terms = ("depth", "center", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection")
     expect = {

@@ -42,7 +42,7 @@ class Assimp:
         except subprocess.TimeoutExpired:
             raise ValueError(f"{source}: assimp export took over {timeout_s:.0f} s") from None
         if proc.returncode != 0 or not out_obj.is_file():
-            lines = [l for l in (proc.stdout + proc.stderr).splitlines() if l.strip()]
+            lines = [line for line in (proc.stdout + proc.stderr).splitlines() if line.strip()]
             raise ValueError(f"{source}: assimp export failed ({lines[-1].strip() if lines else 'no message'})")
 
 

@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 
 from pc_from_image.data.config import SplitConfig, SynthConfig
-from pc_from_image.data.format import MANIFEST_NAME, atomic_write_bytes, hash_unit, object_relpath, relabel_objects, write_manifest
+from pc_from_image.data.format import MANIFEST_NAME, atomic_write_bytes, hash_unit, relabel_objects, write_manifest
 from pc_from_image.data.meshlib.categories import SHAPENET_CATEGORIES, render_category
 from pc_from_image.data.meshlib.library import read_library
 from pc_from_image.data.meshlib.textured import read_glb

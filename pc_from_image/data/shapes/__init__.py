@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from . import (airplane, bench, cabinet, car, chair, display, lamp, loudspeaker, rifle, sofa, table,
-               telephone, watercraft)
+from . import airplane, bench, cabinet, car, chair, display, lamp, loudspeaker, rifle, sofa, table, telephone, watercraft
 from .bounding_sphere import normalise_vertices
 from .params import Params
 from .shape import Shape

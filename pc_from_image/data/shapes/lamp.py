@@ -6,7 +6,7 @@ import numpy as np
 
 from .assembly import Assembly
 from .params import Params
-from .primitives import perpendicular_basis, box, cylinder_between, loft, sphere
+from .primitives import box, cylinder_between, loft, perpendicular_basis, sphere
 
 VARIANTS = {
     "type": ("desk", "floor", "arm"),

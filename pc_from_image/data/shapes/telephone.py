@@ -6,8 +6,7 @@ import numpy as np
 
 from .assembly import Assembly
 from .params import Params
-from .primitives import (box, capsule_between, cylinder_between, extrude_profile, place, rotation,
-                         rounded_rectangle)
+from .primitives import box, capsule_between, cylinder_between, extrude_profile, place, rotation, rounded_rectangle
 
 VARIANTS = {
     "type": ("smartphone", "bar", "flip", "desk"),
