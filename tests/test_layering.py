@@ -52,12 +52,13 @@ ISSUE_RULES = [
 # prefixes -> why. The main test skips exactly these; test_pending_import_is_gone reports them.
 PENDING = {
     ("data.adapters.folder", "inference"): (
-        "FolderDataset runs inference.prepare (and sources, auto_mask); the files are being edited by another "
-        "engineer: move prepare / sources / grabcut into a package below data and inference"
+        "FolderDataset builds its items with inference.prepare (prepare, auto_mask) and inference.sources.open_photo; "
+        "fix: move inference/prepare.py, sources.py and grabcut.py into a package below data and inference "
+        "(left alone while another engineer was editing folder.py and those files)"
     ),
     ("inference", "data.adapters.folder"): (
-        "inference.inputs finds photos and masks with data.adapters.folder's find_photos / mask_file_for / "
-        "IMAGE_EXTENSIONS; move those into io (folder.py and inputs.py are being edited by another engineer)"
+        "inference.inputs finds photos and their mask files with data.adapters.folder's find_photos, mask_file_for "
+        "and IMAGE_EXTENSIONS; fix: move those into io (left alone while another engineer was editing both files)"
     ),
 }
 

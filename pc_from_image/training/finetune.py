@@ -61,11 +61,12 @@ from torch.utils.data import Dataset, DistributedSampler, Subset, default_collat
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.data.sources import DataSpec, parse_data_spec
+from pc_from_image.devices import DEVICES
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
-from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
-from pc_from_image.training.config import DEVICES, LR_SCHEDULES
-from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.losses.joint import LossWeights
+from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
+from pc_from_image.training.config import LR_SCHEDULES
+from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.loop import LAST, TrainResult, _Run, epoch_batches, evenly_spaced, labelled_samples, to_device
 from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_weights
 

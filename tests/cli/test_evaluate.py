@@ -10,7 +10,6 @@ from typer.testing import CliRunner
 sys.path.insert(0, str(Path(__file__).parents[1] / "evaluation"))
 
 from evaluation_helpers import make_eval_checkpoint, make_eval_data  # noqa: E402
-
 from pc_from_image.cli.app import app  # noqa: E402
 
 runner = CliRunner(env={"COLUMNS": "200"})  # rich wraps to the terminal width

@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
 from pc_from_image.data.sources import DataSpec
-from pc_from_image.training.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from pc_from_image.losses.joint import LossWeights
+from pc_from_image.training.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from pc_from_image.training.config import TrainConfig
 from pc_from_image.training.finetune import (
     ITEM_KEYS,
