@@ -42,8 +42,13 @@ class DepthNetConfig:
     decoder_channels: tuple[int, ...] = (256, 128, 64, 64, 64)  # the five 3x3 stride-2 deconvolutions
     head_channels: tuple[int, ...] = (64, 64, 64)  # hidden 1x1 convs before the final 1-channel depth conv
     center_hidden: int = 256  # hidden width of the centre-head MLP (not scaled by width)
+    encoder: str = "vgg"  # image encoder: a name in models/encoders.py ENCODERS ("vgg": the VGG-16 above; a checkpoint without the key reads as "vgg")
 
     def validate(self) -> None:
+        # Whether the name is registered is checked where the encoder is built (models.encoders):
+        # this module imports no torch.
+        if not isinstance(self.encoder, str) or not self.encoder:
+            raise ValueError(f"depth.encoder must be the name of a registered encoder (models/encoders.py), got {self.encoder!r}")
         if self.input_size <= 0 or self.input_size % (2 ** len(self.stage_sizes)) != 0:
             raise ValueError(
                 f"depth.input_size must be a positive multiple of {2 ** len(self.stage_sizes)} "

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import os
 import pickle
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import torch
 from torch import nn
@@ -25,7 +26,6 @@ from pc_from_image.io.errors import InputFileError
 
 FORMAT = "pcfi-checkpoint"
 FORMAT_VERSION = 1
-MODEL_KINDS = ("pipeline", "psgn")
 REQUIRED_KEYS = ("format_version", "model_kind", "stage", "config", "preprocessing", "model", "step")
 _FIX_CORRUPT = "use another checkpoint, e.g. best.pt instead of last.pt, or retrain"
 
@@ -34,17 +34,57 @@ class CheckpointError(InputFileError):
     """A checkpoint that is missing, truncated, not ours, or made for another model config."""
 
 
+@dataclass(frozen=True)
+class ModelEntry:
+    """One registered model kind: what a checkpoint's ``model_kind`` rebuilds."""
+
+    name: str  # the checkpoint's model_kind
+    build: Callable[[ModelConfig], nn.Module]  # fresh network from a model config
+    # top-level sub-network ("" = the whole network) -> the model-config sections that decide its
+    # weights: a sub-network of a checkpoint can start another run when its sections are equal
+    # (stages chain via init_from; training.checkpoint.matching_components)
+    components: dict[str, tuple[str, ...]]
+
+
+MODELS: dict[str, ModelEntry] = {}
+
+
+def register_model(name: str, components: dict[str, tuple[str, ...]]) -> Callable[[Callable[[ModelConfig], nn.Module]], Callable[[ModelConfig], nn.Module]]:
+    """Decorator: register ``build(model_cfg) -> nn.Module`` as model kind ``name`` (as timm's
+    ``@register_model``); ``components`` as ModelEntry.components."""
+
+    def add(build: Callable[[ModelConfig], nn.Module]) -> Callable[[ModelConfig], nn.Module]:
+        if name in MODELS:
+            raise ValueError(f"model kind {name!r} is already registered")
+        MODELS[name] = ModelEntry(name, build, dict(components))
+        return build
+
+    return add
+
+
+# The builders import their network lazily: reading a checkpoint's header needs none of them.
+@register_model("pipeline", components={"depth_net": ("depth",), "completion": ("completion_kind", "completion", "pcn")})
+def _pipeline(model_cfg: ModelConfig) -> nn.Module:
+    from pc_from_image.models.pipeline import DepthIntermediationNet
+
+    return DepthIntermediationNet(model_cfg)
+
+
+@register_model("psgn", components={"": ("depth", "psgn")})
+def _psgn(model_cfg: ModelConfig) -> nn.Module:
+    from pc_from_image.models.baselines.psgn import PSGN
+
+    return PSGN(model_cfg)
+
+
+MODEL_KINDS = tuple(MODELS)  # the built-in kinds; MODELS is the live registry
+
+
 def build_model(kind: str, model_cfg: ModelConfig) -> nn.Module:
     """The network a checkpoint of ``kind`` holds, freshly initialised from ``model_cfg``."""
-    if kind == "pipeline":
-        from pc_from_image.models.pipeline import DepthIntermediationNet
-
-        return DepthIntermediationNet(model_cfg)
-    if kind == "psgn":
-        from pc_from_image.models.baselines.psgn import PSGN
-
-        return PSGN(model_cfg)
-    raise ValueError(f"model kind must be one of {MODEL_KINDS}, got {kind!r}")
+    if kind not in MODELS:
+        raise ValueError(f"model kind must be one of {tuple(MODELS)}, got {kind!r}")
+    return MODELS[kind].build(model_cfg)
 
 
 def _unreadable(path: Path, exc: Exception) -> CheckpointError:
@@ -80,8 +120,8 @@ def load_checkpoint(path: str | os.PathLike[str], map_location: str | torch.devi
             f"checkpoint format v{ckpt['format_version']} is not v{FORMAT_VERSION}",
             f"use pcfi {ckpt.get('package_version', '?')} or retrain with this version",
         )
-    if ckpt["model_kind"] not in MODEL_KINDS:
-        raise CheckpointError(path, f"unknown model kind {ckpt['model_kind']!r}", f"expected one of {MODEL_KINDS}")
+    if ckpt["model_kind"] not in MODELS:
+        raise CheckpointError(path, f"unknown model kind {ckpt['model_kind']!r}", f"expected one of {tuple(MODELS)}")
     cfg = ckpt["config"]
     if not isinstance(cfg, dict) or not isinstance(cfg.get("model"), dict):
         raise CheckpointError(path, "checkpoint has no model config", "the file is damaged; retrain")

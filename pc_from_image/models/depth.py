@@ -18,7 +18,7 @@ from torch import nn
 
 from pc_from_image.config import DepthNetConfig, scaled
 from pc_from_image.models.blocks import conv2d, deconv2d_x2
-from pc_from_image.models.vgg import VGGEncoder, load_torchvision_vgg16
+from pc_from_image.models.encoders import build_encoder, load_pretrained_encoder
 
 
 def center_from_code(code: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
@@ -58,7 +58,7 @@ class DepthNet(nn.Module):
         super().__init__()
         cfg.validate()
         self.cfg = cfg
-        self.encoder = VGGEncoder(cfg, 3 + int(cfg.mask_channel))
+        self.encoder = build_encoder(cfg, 3 + int(cfg.mask_channel))
         dec = [scaled(c, cfg.width) for c in cfg.decoder_channels]
         skips = self.encoder.stage_channels[::-1]  # conv5_3, conv4_3, ..., conv1_2
         self.decoder = nn.ModuleList()
@@ -81,8 +81,7 @@ class DepthNet(nn.Module):
         nn.init.normal_(self.center_head[-1].weight, std=1e-3)
         nn.init.zeros_(self.center_head[-1].bias)
         if cfg.pretrained:
-            state = torch.load(cfg.pretrained, map_location="cpu", weights_only=True)
-            load_torchvision_vgg16(self.encoder, state)
+            load_pretrained_encoder(self.encoder, cfg)
 
     def _channels_last(self) -> bool:
         # Set by DepthIntermediationNet.for_inference: NHWC convolutions are ~25 % faster on the CPU

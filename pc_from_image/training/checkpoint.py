@@ -32,6 +32,7 @@ from pc_from_image.models.build import (  # noqa: F401
     FORMAT,
     FORMAT_VERSION,
     MODEL_KINDS,
+    MODELS,
     REQUIRED_KEYS,
     CheckpointError,
     build_model,
@@ -42,13 +43,6 @@ from pc_from_image.models.build import (  # noqa: F401
 )
 
 _REQUIRED = REQUIRED_KEYS
-
-# Which model-config sections decide the weights of each top-level sub-network: a sub-network of
-# a checkpoint can start another run when its sections are equal (stages chain via init_from).
-COMPONENTS: dict[str, dict[str, tuple[str, ...]]] = {
-    "pipeline": {"depth_net": ("depth",), "completion": ("completion_kind", "completion", "pcn")},
-    "psgn": {"": ("depth", "psgn")},
-}
 
 
 def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
@@ -119,11 +113,11 @@ def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig)
     decides its weights is equal.
     """
     if ckpt["model_kind"] != kind:
-        return [], {name: [f"model kind ({ckpt['model_kind']!r} vs {kind!r})"] for name in COMPONENTS[kind]}
+        return [], {name: [f"model kind ({ckpt['model_kind']!r} vs {kind!r})"] for name in MODELS[kind].components}
     stored, wanted = stored_model_dict(ckpt), model_cfg.to_dict()
     ok: list[str] = []
     bad: dict[str, list[str]] = {}
-    for name, sections in COMPONENTS[kind].items():
+    for name, sections in MODELS[kind].components.items():
         diff = [d for s in sections for d in config_differences(stored.get(s), wanted.get(s), s)]
         diff = [d for d in diff if not d.startswith(tuple(f"{w} (" for w in WEIGHTLESS))]
         if diff:

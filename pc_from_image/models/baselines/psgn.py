@@ -24,7 +24,7 @@ from torch.nn import functional as F
 
 from pc_from_image.config import ModelConfig, scaled
 from pc_from_image.models.blocks import conv2d, deconv2d_x2
-from pc_from_image.models.vgg import VGGEncoder
+from pc_from_image.models.encoders import build_encoder
 
 _FC_POOL = 4
 
@@ -38,7 +38,7 @@ class PSGN(nn.Module):
         self.config = config
         p = config.psgn
         self.depth_cfg = dataclasses.replace(config.depth, width=p.width, pretrained=None)
-        self.encoder = VGGEncoder(self.depth_cfg, 3 + int(self.depth_cfg.mask_channel))
+        self.encoder = build_encoder(self.depth_cfg, 3 + int(self.depth_cfg.mask_channel))
         c = self.encoder.out_channels
         self.g = p.deconv_grid
         self.n_fc = p.num_points - self.g**2
