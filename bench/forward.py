@@ -3,7 +3,7 @@ torch.inference_mode, for the depth-intermediation network of each preset (rando
 seed 0; eval mode) and the PSGN baseline at the cpu preset.
 
 Inputs are real: the example photos (examples/*.jpg + masks) through the reconstruct
-preprocessing (inference.prepare) at the preset's input size, cycled to the batch. The partial
+preprocessing (preprocess.prepare) at the preset's input size, cycled to the batch. The partial
 cloud has one point per mask pixel, so the nearest-neighbour search of the encoding sees the
 size it sees in use (zeros would not). The batch-1 latency is split by forward hooks into the
 depth network, centre + back-projection + grid encoding (the gap between the depth net and the
@@ -30,7 +30,7 @@ def example_batch(model_cfg, batch: int):
     import torch
 
     from bench.cli_runs import EXAMPLES, example_photos
-    from pc_from_image.inference.prepare import Preprocessing, prepare
+    from pc_from_image.preprocess.prepare import Preprocessing, prepare
 
     pre = Preprocessing.from_checkpoint(model_cfg.preprocessing())
     items = [prepare(p, EXAMPLES / "masks" / f"{p.stem}.png", None, pre) for p in example_photos()]

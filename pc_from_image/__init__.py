@@ -20,7 +20,7 @@ _LAZY = {
     "load": "pc_from_image.inference.api",
     "Reconstructor": "pc_from_image.inference.reconstructor",
     "Result": "pc_from_image.inference.result",
-    "FocalOptions": "pc_from_image.inference.prepare",
+    "FocalOptions": "pc_from_image.preprocess.prepare",
     "ColorRule": "pc_from_image.inference.colors",
 }
 __all__ = ["__version__", *_LAZY]

@@ -29,11 +29,12 @@ MAY_IMPORT: dict[str, set[str]] = {
     "metrics": {"geometry"},  # Chamfer, EMD, IoU, F-score and their normalisation
     "losses": {"geometry", "encoding", "metrics"},
     "models": {"config", "geometry", "encoding", "io"},
-    "data": {"overrides", "geometry", "io"},  # data sets: synthesis, rendering, real-data adapters
-    "inference": {"config", "devices", "geometry", "encoding", "io", "models"},  # photo -> cloud
-    "training": {"config", "devices", "overrides", "geometry", "encoding", "io", "metrics", "losses", "models", "data", "inference"},
-    "evaluation": {"config", "devices", "overrides", "geometry", "encoding", "io", "metrics", "losses", "models", "data", "inference", "training"},
-    "cli": {"config", "devices", "overrides", "geometry", "encoding", "io", "metrics", "losses", "models", "data", "inference", "training", "evaluation"},
+    "preprocess": {"geometry", "io"},  # photo + mask -> the network's input: reconstruct's and the folder data set's one path
+    "data": {"overrides", "geometry", "io", "preprocess"},  # data sets: synthesis, rendering, real-data adapters
+    "inference": {"config", "devices", "geometry", "encoding", "io", "preprocess", "models"},  # photo -> cloud
+    "training": {"config", "devices", "overrides", "geometry", "encoding", "io", "preprocess", "metrics", "losses", "models", "data", "inference"},
+    "evaluation": {"config", "devices", "overrides", "geometry", "encoding", "io", "preprocess", "metrics", "losses", "models", "data", "inference", "training"},
+    "cli": {"config", "devices", "overrides", "geometry", "encoding", "io", "preprocess", "metrics", "losses", "models", "data", "inference", "training", "evaluation"},
     "__main__": {"cli"},  # `python -m pc_from_image`: the pcfi entry point
 }
 
@@ -43,24 +44,16 @@ ISSUE_RULES = [
     ("io", "data"),
     ("metrics", "data"),
     ("geometry", "data"),
-    ("inference", "data"),  # data.adapters.folder and inference do not import each other
+    ("inference", "data"),  # data.adapters.folder and inference do not import each other: what both need is in io and preprocess
     ("data", "inference"),
+    ("preprocess", "inference"),
+    ("preprocess", "data"),
     *((name, "cli") for name in MAY_IMPORT if name not in ("cli", "__main__")),  # nothing outside cli imports cli
 ]
 
 # Imports the table forbids that still exist while other work lands: (importer, imported) module
 # prefixes -> why. The main test skips exactly these; test_pending_import_is_gone reports them.
-PENDING = {
-    ("data.adapters.folder", "inference"): (
-        "FolderDataset builds its items with inference.prepare (prepare, auto_mask) and inference.sources.open_photo; "
-        "fix: move inference/prepare.py, sources.py and grabcut.py into a package below data and inference "
-        "(left alone while another engineer was editing folder.py and those files)"
-    ),
-    ("inference", "data.adapters.folder"): (
-        "inference.inputs finds photos and their mask files with data.adapters.folder's find_photos, mask_file_for "
-        "and IMAGE_EXTENSIONS; fix: move those into io (left alone while another engineer was editing both files)"
-    ),
-}
+PENDING: dict[tuple[str, str], str] = {}  # none at present
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ def reconstruct(
     started = time.perf_counter()
     from pc_from_image.devices import DEVICES
     from pc_from_image.inference.outputs import OutputOptions
-    from pc_from_image.inference.prepare import AUTO, FocalOptions
+    from pc_from_image.preprocess.prepare import AUTO, FocalOptions
 
     fmt_list = tuple(f.strip().lower() for f in formats.split(",") if f.strip())
     try:

@@ -10,9 +10,9 @@ from pathlib import Path
 
 from pc_from_image.inference.inputs import Job
 from pc_from_image.inference.outputs import OutputOptions, OutputWriteError, is_complete, output_paths, write_outputs
-from pc_from_image.inference.prepare import FocalOptions, Note, Prepared
 from pc_from_image.inference.reconstructor import Reconstructor
 from pc_from_image.io.errors import InputFileError
+from pc_from_image.preprocess.prepare import FocalOptions, Note, Prepared
 
 STATUSES = ("ok", "failed", "skipped")
 

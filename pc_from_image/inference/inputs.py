@@ -1,13 +1,13 @@
 """INPUT... of `pcfi reconstruct` -> one Job per photo: where its mask comes from, its output stem.
 
 Photos: a file is taken as given (whatever its suffix); a folder is searched recursively for
-files with an image suffix (data.adapters.folder.IMAGE_EXTENSIONS), skipping mask files (inside a
+files with an image suffix (io.photo_files.IMAGE_EXTENSIONS), skipping mask files (inside a
 `masks` folder, or named `*_mask.png`) and anything under the output folder.
 
 Mask of a photo x.<ext> (the first that exists wins):
     1. --mask FILE (only with a single photo)
     2. --masks DIR: DIR/<rel dir>/x.png, DIR/<rel dir>/x_mask.png, DIR/x.png, DIR/x_mask.png
-    3. beside the photo: masks/x.png, x_mask.png (data.adapters.folder.mask_file_for)
+    3. beside the photo: masks/x.png, x_mask.png (io.photo_files.mask_file_for)
     4. the photo's alpha channel; with --mask auto, GrabCut when there is no alpha channel.
 
 Output stems come from the photo's path relative to its root (the folder given, or the photo's
@@ -21,7 +21,8 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from pc_from_image.inference.outputs import safe_part, safe_stem
-from pc_from_image.inference.prepare import AUTO
+from pc_from_image.io.photo_files import IMAGE_EXTENSIONS, find_photos, mask_file_for
+from pc_from_image.preprocess.prepare import AUTO
 
 
 @dataclass
@@ -49,8 +50,6 @@ def _under(path: Path, folder: Path | None) -> bool:
 
 def find_mask(image: Path, rel: PurePosixPath, masks_dir: Path | None) -> Path | None:
     """Rules 2 and 3 of the module docstring; None if no mask file exists."""
-    from pc_from_image.data.adapters.folder import mask_file_for
-
     stem = image.stem
     if masks_dir is not None:
         sub = Path(masks_dir) / Path(*rel.parent.parts) if rel.parent.parts else Path(masks_dir)
@@ -71,8 +70,6 @@ def collect_jobs(
     mask: a mask file (applies to the single photo), AUTO, or None. Raises ValueError when a mask
     file is given for several photos.
     """
-    from pc_from_image.data.adapters.folder import IMAGE_EXTENSIONS, find_photos
-
     jobs: list[Job] = []
     seen: set[Path] = set()
     for given in inputs:

@@ -28,9 +28,9 @@ import numpy as np
 
 from pc_from_image import __version__
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN
-from pc_from_image.inference.prepare import Prepared
 from pc_from_image.inference.resample import METHODS, resample_indices
 from pc_from_image.inference.result import Result
+from pc_from_image.preprocess.prepare import Prepared
 
 CLOUD_FORMATS = ("ply", "obj", "npz", "glb")
 FRAMES = ("object", "camera")

@@ -27,8 +27,8 @@ import numpy as np
 from pc_from_image.devices import resolve_device
 from pc_from_image.geometry.camera import CenterParams
 from pc_from_image.inference.colors import ColorRule, point_colors
-from pc_from_image.inference.prepare import FocalOptions, Prepared, Preprocessing, prepare
 from pc_from_image.inference.result import Result
+from pc_from_image.preprocess.prepare import FocalOptions, Prepared, Preprocessing, prepare
 
 __all__ = ["Reconstructor", "Result", "file_sha256"]
 
@@ -106,7 +106,7 @@ class Reconstructor:
         return f"{self.info['file']} (stage {self.info['stage']}, step {self.info['step']}, preset {preset}; device {self.device})"
 
     def prepare(self, image: Any, mask: Any = None, focal: FocalOptions | None = None) -> Prepared:
-        """inference.prepare.prepare with this network's preprocessing."""
+        """preprocess.prepare.prepare with this network's preprocessing."""
         return prepare(image, mask, focal, self.preprocessing)
 
     def reconstruct(self, image: Any, mask: Any = None, focal_px: float | None = None, focal: FocalOptions | None = None) -> Any:

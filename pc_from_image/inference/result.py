@@ -16,7 +16,7 @@ import numpy as np
 
 from pc_from_image.geometry.camera import CenterParams, Intrinsics
 from pc_from_image.inference.colors import ColorRule
-from pc_from_image.inference.prepare import Prepared
+from pc_from_image.preprocess.prepare import Prepared
 
 FRAMES = ("object", "camera")
 

@@ -1,6 +1,6 @@
 """Photos and masks as every reader of the project sees them: upright, RGB, decoded at a bounded size.
 
-This is the one place photos and masks are decoded: `pcfi reconstruct` (inference.prepare), the
+This is the one place photos and masks are decoded: `pcfi reconstruct` (preprocess.prepare), the
 folder adapter (through prepare) and the Pix3D adapter all call it, so a photo gives the same
 pixels and the same mask whichever way it comes in. Decoding is done by Pillow; EXIF orientation
 by ``ImageOps.exif_transpose`` (``apply_orientation``: to turn a second image, a mask, the same

@@ -1,7 +1,7 @@
 """A photo + mask -> the network's input: the square crop around the mask, at S x S, with K.
 
 The photo is a file, a PIL image or an array, the mask a file, a PIL image, an array, the alpha
-channel or GrabCut (inference.sources: in-memory inputs take the same steps, decoded whole).
+channel or GrabCut (preprocess.sources: in-memory inputs take the same steps, decoded whole).
 
 Steps (docs/reconstruct.md): read the header (size, EXIF orientation and focal tags); resolve
 the focal length of the full-size upright photo (geometry.focal.resolve_focal, the source is
@@ -30,7 +30,6 @@ import numpy as np
 from pc_from_image.geometry.camera import Intrinsics
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN, crop_and_resize, mask_bbox, square_crop_box
 from pc_from_image.geometry.focal import FocalEstimate, resolve_focal
-from pc_from_image.inference.sources import PhotoSource, is_path, mask_from_memory, open_photo
 from pc_from_image.io.images import (
     JPEG_SCALES,
     ImageFileError,
@@ -43,6 +42,7 @@ from pc_from_image.io.images import (
     rgb_array,
     upsample_mask,
 )
+from pc_from_image.preprocess.sources import PhotoSource, is_path, mask_from_memory, open_photo
 
 AUTO = "auto"
 """``prepare(mask=AUTO)``: the alpha channel if the photo has one, else GrabCut (best effort)."""
@@ -177,7 +177,7 @@ def auto_mask(photo: PhotoSource, decoded: Upright | None = None) -> np.ndarray:
     upright grid (may be all False). A JPEG file is decoded at the coarsest scale that keeps its
     longer side >= AUTO_MASK_SIDE; decoded: the photo already decoded at scale 1, if at hand.
     `pcfi finetune --mask auto` calls this too, so both commands guess the same mask."""
-    from pc_from_image.inference.grabcut import grabcut_mask
+    from pc_from_image.preprocess.grabcut import grabcut_mask
 
     info = photo.info
     s = 1
@@ -217,7 +217,7 @@ def prepare(
 ) -> Prepared:
     """Load, orient, mask, crop, resize and normalise one photo (module docstring).
 
-    image: a file path, a PIL image or an (H, W, 3|4) uint8 array (inference.sources). mask: a
+    image: a file path, a PIL image or an (H, W, 3|4) uint8 array (preprocess.sources). mask: a
     mask file, a PIL image or an (H, W) array; None = the photo's alpha channel; AUTO = the alpha
     channel if any, else GrabCut. preprocessing: what the network expects (Reconstructor
     .preprocessing); required, because the crop size and normalisation belong to the weights.

@@ -640,8 +640,8 @@ def test_folder_masks_align_with_upright_photos(folder):
 
 
 def test_folder_items_are_what_reconstruct_prepares(folder):
-    """FolderDataset delegates to inference.prepare: same pixels, mask, K; io.images mask rules."""
-    from pc_from_image.inference.prepare import FocalOptions, Preprocessing, prepare
+    """FolderDataset delegates to preprocess.prepare: same pixels, mask, K; io.images mask rules."""
+    from pc_from_image.preprocess.prepare import FocalOptions, Preprocessing, prepare
 
     pre = Preprocessing(32, (0.5, 0.4, 0.3), (0.2, 0.25, 0.3), margin=0.1)
     ds = FolderDataset(folder, FolderConfig(preprocessing=pre, fov_deg=50.0))

@@ -14,8 +14,8 @@ from PIL import Image
 from inference_helpers import TINY_N, TINY_S, l_shape_photo, save_pair
 from pc_from_image.geometry.camera import Intrinsics
 from pc_from_image.inference.colors import ColorRule, point_colors
-from pc_from_image.inference.prepare import prepare
 from pc_from_image.io.clouds import load_colored_cloud
+from pc_from_image.preprocess.prepare import prepare
 
 REPO = Path(__file__).resolve().parents[2]
 

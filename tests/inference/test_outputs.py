@@ -20,10 +20,10 @@ from pc_from_image.inference.outputs import (
     safe_stem,
     write_outputs,
 )
-from pc_from_image.inference.prepare import AUTO, prepare
 from pc_from_image.inference.reconstructor import Reconstructor
 from pc_from_image.io.clouds import load_cloud
 from pc_from_image.io.depth import load_depth_png
+from pc_from_image.preprocess.prepare import AUTO, prepare
 
 
 @pytest.mark.parametrize(

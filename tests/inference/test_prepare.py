@@ -1,4 +1,4 @@
-"""inference.prepare: crop geometry (every pixel's ray kept), orientation, modes, masks, focal, memory."""
+"""preprocess.prepare: crop geometry (every pixel's ray kept), orientation, modes, masks, focal, memory."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from PIL import Image
 
 from inference_helpers import l_shape_photo
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN, crop_and_resize, mask_bbox, square_crop_box
-from pc_from_image.inference.prepare import AUTO, FocalOptions, Preprocessing, prepare
 from pc_from_image.io.images import ImageFileError
+from pc_from_image.preprocess.prepare import AUTO, FocalOptions, Preprocessing, prepare
 
 PRE = Preprocessing(32, (0.485, 0.456, 0.406), (0.229, 0.224, 0.225))
 INVERSE = {3: Image.Transpose.ROTATE_180, 6: Image.Transpose.ROTATE_90, 8: Image.Transpose.ROTATE_270}
@@ -223,7 +223,7 @@ def test_huge_photo_memory_is_bounded(tmp_path):
     code = textwrap.dedent(
         f"""
         import json
-        from pc_from_image.inference.prepare import prepare, Preprocessing
+        from pc_from_image.preprocess.prepare import prepare, Preprocessing
         def peak_kb():
             return int(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
         pre = Preprocessing(128, (0.5, 0.5, 0.5), (0.25, 0.25, 0.25))

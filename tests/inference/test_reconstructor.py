@@ -8,8 +8,8 @@ import torch
 
 from inference_helpers import TINY_N, TINY_S, make_checkpoint, save_pair, tiny_config
 from pc_from_image.devices import resolve_device
-from pc_from_image.inference.prepare import prepare
 from pc_from_image.inference.reconstructor import Reconstructor, file_sha256
+from pc_from_image.preprocess.prepare import prepare
 from pc_from_image.training.checkpoint import CheckpointError
 
 

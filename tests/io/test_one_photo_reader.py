@@ -1,5 +1,5 @@
 """One reader (io.images): a photo gives the same pixels and the same mask through `pcfi reconstruct`'s
-input path (inference.inputs + inference.prepare) and through the Pix3D and folder adapters."""
+input path (inference.inputs + preprocess.prepare) and through the Pix3D and folder adapters."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from pc_from_image.data.adapters.folder import FolderConfig, FolderDataset
 from pc_from_image.data.adapters.pix3d import Pix3DConfig, Pix3DDataset
 from pc_from_image.data.adapters.view_crop import CropConfig
 from pc_from_image.inference.inputs import collect_jobs
-from pc_from_image.inference.prepare import FocalOptions, Preprocessing, prepare
-from pc_from_image.inference.sources import open_photo
 from pc_from_image.io.images import rgb_array
+from pc_from_image.preprocess.prepare import FocalOptions, Preprocessing, prepare
+from pc_from_image.preprocess.sources import open_photo
 
 S, MARGIN = 32, 0.1
 W, H = 40, 30  # every photo's upright size

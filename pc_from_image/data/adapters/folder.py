@@ -1,15 +1,16 @@
 """A plain folder of photos with object masks (unlabeled): FolderDataset.
 
-Pairing, for a photo DIR/x.jpg (any of IMAGE_EXTENSIONS, searched recursively):
+Pairing (io.photo_files, the rules `pcfi reconstruct FOLDER` uses too), for a photo DIR/x.jpg
+(any of IMAGE_EXTENSIONS, searched recursively):
     1. DIR/masks/x.png          2. DIR/x_mask.png          3. the photo's own alpha channel
 (the first that exists wins; an alpha channel that is fully opaque is no mask). Files inside a
 `masks` folder and `*_mask.png` files are never photos themselves. Photos without any mask are
 an error listing them (FolderConfig.missing_mask = "error"), skipped with a warning ("skip"), or
-given the GrabCut mask `pcfi reconstruct --mask auto` guesses ("auto": inference.prepare.auto_mask,
+given the GrabCut mask `pcfi reconstruct --mask auto` guesses ("auto": preprocess.prepare.auto_mask,
 the same function, so both commands see the same mask).
 
 Everything after the pairing is `pcfi reconstruct`'s own code, so an item is exactly what the
-reconstruction feeds the network: ``inference.prepare.prepare`` (EXIF orientation, the mask
+reconstruction feeds the network: ``preprocess.prepare.prepare`` (EXIF orientation, the mask
 rules of ``io.images`` — alpha > 127, lossless grey > 0, JPEG grey > 127 — the mask's grid
 decided by size as ``io.images.mask_from_file`` documents, the focal length by
 ``geometry.focal.resolve_focal`` with the config's overrides and the photo's EXIF, the square
@@ -27,13 +28,11 @@ import torch
 from torch.utils.data import Dataset
 
 from pc_from_image.geometry.camera import Intrinsics
-from pc_from_image.inference.prepare import AUTO, FocalOptions, Preprocessing, auto_mask, prepare
-from pc_from_image.inference.sources import open_photo
 from pc_from_image.io.images import ImageFileError, load_upright, mask_from_file, photo_alpha_mask, probe_photo, rgb_array
+from pc_from_image.io.photo_files import IMAGE_EXTENSIONS, MASK_DIR, MASK_SUFFIX, find_photos, mask_file_for  # noqa: F401 - the first three re-exported
+from pc_from_image.preprocess.prepare import AUTO, FocalOptions, Preprocessing, auto_mask, prepare
+from pc_from_image.preprocess.sources import open_photo
 
-IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
-MASK_DIR = "masks"
-MASK_SUFFIX = "_mask"
 MISSING_MASK_RULES = ("error", "skip", "auto")
 
 
@@ -57,7 +56,7 @@ class FolderConfig:
         if self.missing_mask not in MISSING_MASK_RULES:
             raise ValueError(f"missing_mask must be one of {MISSING_MASK_RULES}, got {self.missing_mask!r}")
         if not isinstance(self.preprocessing, Preprocessing):
-            raise ValueError(f"preprocessing must be an inference.prepare.Preprocessing, got {type(self.preprocessing).__name__}")
+            raise ValueError(f"preprocessing must be a preprocess.prepare.Preprocessing, got {type(self.preprocessing).__name__}")
         self.focal().validate()
 
     def focal(self) -> FocalOptions:
@@ -71,29 +70,6 @@ class FolderEntry:
 
     image: Path  # the photo file
     mask: Path | str | None  # its mask file, None for its alpha channel, or AUTO for GrabCut (missing_mask "auto")
-
-
-def _is_mask_file(path: Path, root: Path) -> bool:
-    rel = path.relative_to(root)
-    return MASK_DIR in rel.parts[:-1] or path.stem.endswith(MASK_SUFFIX)
-
-
-def find_photos(root: str | Path, recursive: bool = True) -> list[Path]:
-    """Photos under root (sorted, POSIX order of relative paths), excluding mask files."""
-    root = Path(root)
-    if not root.is_dir():
-        raise FileNotFoundError(f"{root}: no such folder")
-    files = root.rglob("*") if recursive else root.glob("*")
-    photos = [p for p in files if p.is_file() and p.suffix.lower() in IMAGE_EXTENSIONS and not _is_mask_file(p, root)]
-    return sorted(photos, key=lambda p: p.relative_to(root).as_posix())
-
-
-def mask_file_for(photo: Path) -> Path | None:
-    """DIR/masks/x.png, else DIR/x_mask.png, else None."""
-    for candidate in (photo.parent / MASK_DIR / f"{photo.stem}.png", photo.parent / f"{photo.stem}{MASK_SUFFIX}.png"):
-        if candidate.is_file():
-            return candidate
-    return None
 
 
 def _has_alpha_mask(photo: Path) -> bool:
