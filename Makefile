@@ -26,7 +26,7 @@ test: $(STAMP)
 
 # ruff: pyflakes, pycodestyle and import order, configured in pyproject.toml ([tool.ruff]); .ci/run lints before it tests
 lint: $(STAMP)
-	$(BIN)/ruff check pc_from_image tests bench
+	$(BIN)/ruff check pc_from_image tests bench experiments
 
 install: $(STAMP)
 	mkdir -p $(HOME)/.local/bin

@@ -169,12 +169,12 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     r = run(args.weights, args.repeats, args.threads)
     command = "python bench/profile_forward.py" + ("" if argv is None and len(sys.argv) == 1 else " " + " ".join(argv if argv is not None else sys.argv[1:]))
-    sys.path.insert(0, str(REPO / "bench" / "ablations"))
-    from common import atomic_write
+    from pc_from_image.io.atomic import atomic_write_text
 
-    atomic_write(args.out_json, json.dumps(r, indent=1) + "\n")
     md = to_markdown(r, command)
-    atomic_write(args.out_md, md)
+    for path, text in ((args.out_json, json.dumps(r, indent=1) + "\n"), (args.out_md, md)):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, text)
     print(md)
 
 

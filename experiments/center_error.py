@@ -1,6 +1,6 @@
 """Error of the object centre (u_c, v_c, z_c) that depth networks predict, against simple references.
 
-    .venv/bin/python bench/ablations/center_error.py --data data_out/synth13 --split test --items 130 \
+    .venv/bin/python experiments/center_error.py --data data_out/synth13 --split test --items 130 \
         --weights weights/pcfi-cpu-surface-synth13.pt --weights runs/depth-mix-prior/best.pt
 
 On ``--items`` evenly spaced views of the split (eval mode), mean over views: |du|, |dv| the
@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 if __package__ in (None, ""):
-    sys.path[0] = str(Path(__file__).resolve().parents[2])
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 
 def _views(data: str, split: str, items: int, model_cfg):

@@ -1,6 +1,6 @@
 #!/bin/bash
 # Completion-type ablations up to their first validation (step 450), the step the 32^3 completion's best.pt comes from.
-cd /work/main
+cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1
 until450() { out=$1; shift; "$@" & pid=$!; while kill -0 $pid 2>/dev/null; do grep -q '"event": "val".*"step": 450' $out/log.jsonl 2>/dev/null && grep -q '"file": "best.pt", "step": 450' $out/log.jsonl && { sleep 2; kill $pid; break; }; sleep 3; done; wait $pid; echo "== $out stopped $(date -u +%T)"; }
 P=".venv/bin/pcfi train --data data_out/synth13 --preset cpu --batch-size 8 --no-progress"

@@ -1,8 +1,8 @@
 """Learning curves: a validation metric of training runs against the samples they have seen.
 
-    .venv/bin/python bench/ablations/curves.py --run runs/depth-q25 --metric depth_l1 \
+    .venv/bin/python experiments/curves.py --run runs/depth-q25 --metric depth_l1 \
         --flat-plane data_out/synth13 --out docs/images/curve_depth.png
-    .venv/bin/python bench/ablations/curves.py --run runs/comp-a --run runs/comp-b --metric chamfer --scale 1000 \
+    .venv/bin/python experiments/curves.py --run runs/comp-a --run runs/comp-b --metric chamfer --scale 1000 \
         --out docs/images/curve_completion.png
 
 Reads each run's log.jsonl (its `val` records and the batch size of its config.json; samples
@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 if __package__ in (None, ""):
-    sys.path[0] = str(Path(__file__).resolve().parents[2])
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 
 def read_curve(run: Path, metric: str) -> list[tuple[int, float]]:
@@ -44,7 +44,7 @@ def read_curve(run: Path, metric: str) -> list[tuple[int, float]]:
 def flat_plane_mae(data: str, val_items: int, split: str = "val") -> float:
     """Pixel-pooled MAE of a per-view median plane on ``val_items`` evenly spaced views of the
     split (0 = all; pooled over pixels like the depth_l1 validation term)."""
-    from bench.ablations.depth_error import depth_errors
+    from experiments.depth_error import depth_errors
 
     return depth_errors(None, data, split, val_items)["mae"]
 

@@ -1,6 +1,6 @@
 """Relative-depth error of depth networks, split into the offset and the shape of the visible surface.
 
-    .venv/bin/python bench/ablations/depth_error.py --data data_out/synth13 --items 260 \
+    .venv/bin/python experiments/depth_error.py --data data_out/synth13 --items 260 \
         --weights weights/pcfi-cpu-synth13.pt --weights runs/depth-q25/best.pt
 
 On ``--items`` evenly spaced views of the split (default val, eval mode), pooled over all masked
@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 if __package__ in (None, ""):
-    sys.path[0] = str(Path(__file__).resolve().parents[2])
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 
 def depth_errors(weights: str | None, data: str, split: str, items: int) -> dict[str, float]:

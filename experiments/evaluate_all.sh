@@ -1,11 +1,11 @@
 #!/bin/bash
-# Every evaluation behind docs/results.md; `bench/ablations/evaluate_all.sh PART...` runs the named parts
+# Every evaluation behind docs/results.md; `experiments/evaluate_all.sh PART...` runs the named parts
 # (main oracle encoders refinement robustness shift shift-high rehearsal), no argument = all. Outputs: docs/results/.
 set -e
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 PY=.venv/bin/python
 D=data_out/synth13
-M="$PY bench/ablations/methods.py --data $D --out docs/results"
+M="$PY experiments/methods.py --data $D --out docs/results"
 # Sections 2-6 of docs/results.md were measured with the interim release (sha256 c97e4457...), which
 # every fine-tuning run started from; recreate it with
 #   git show 8cae621:weights/pcfi-cpu-synth13.pt > runs/interim-pcfi-cpu-synth13.pt
@@ -28,13 +28,13 @@ for part in $parts; do
     refinement) $M --name refinement --title "3D-2D refinement: 250 joint steps with and without L_d + L_p" --limit 130 \
             --method "start (pretrained, no joint)=runs/cpu-norefine/last.pt" \
             --method "joint without L_d, L_p=runs/cpu-refine-off/last.pt" --method "joint with L_d, L_p=runs/cpu-refine-on/last.pt" ;;
-    robustness) $PY bench/ablations/robustness.py --weights $I --data $D --limit 104 --out docs/results ;;
-    shift) $PY bench/ablations/methods.py --name shift --title "Domain shift: shifted test objects before / after self-supervised fine-tuning" \
+    robustness) $PY experiments/robustness.py --weights $I --data $D --limit 104 --out docs/results ;;
+    shift) $PY experiments/methods.py --name shift --title "Domain shift: shifted test objects before / after self-supervised fine-tuning" \
             --data data_out/shifted --out docs/results --limit 260 \
             --method "before (interim weights)=$I" \
             --method "fine-tuned, last=runs/ft-shifted/last.pt" ;;
     shift-high) H=data_out/shifted-high
-            $PY bench/ablations/methods.py --name shift-high --title "Viewpoint + appearance shift: fine-tuning variants (260 shifted-high test views)" \
+            $PY experiments/methods.py --name shift-high --title "Viewpoint + appearance shift: fine-tuning variants (260 shifted-high test views)" \
             --data $H --out docs/results --limit 260 \
             --method "before=$I" --method "all, Ld+Lp=runs/ft-high/last.pt" \
             --method "depth, centre detached=runs/ft-high-depth/last.pt" --method "depth, centre from a frozen copy=runs/ft-high-fix/last.pt" \
@@ -45,7 +45,7 @@ for part in $parts; do
             for w in before=$I after=runs/ft-high-cov/last.pt; do
               .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split test --out "eval_out/shift-high-${w%%=*}" --no-progress > /dev/null
             done
-            $PY bench/ablations/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
+            $PY experiments/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
     rehearsal) H=data_out/shifted-high R=weights/pcfi-cpu-synth13.pt  # docs/results.md section 6c: the release, not the interim
             # Fine-tuned with labelled synth13 batches beside the target terms, or with the source batches alone (control):
             #   pcfi finetune --data synth:$H --weights $R --source synth:$D --train all --steps 600 --batch-size 8 --lr 3e-5
@@ -67,10 +67,10 @@ for part in $parts; do
                 [ -f "eval_out/rehearsal-$where-${w%%=*}/results.json" ] || \
                   .venv/bin/pcfi evaluate --weights "${w#*=}" $args --out "eval_out/rehearsal-$where-${w%%=*}" --no-progress > /dev/null
               done
-              $PY bench/ablations/table.py $(for w in $runs; do echo "${w%%=*}=eval_out/rehearsal-$where-${w%%=*}"; done) \
+              $PY experiments/table.py $(for w in $runs; do echo "${w%%=*}=eval_out/rehearsal-$where-${w%%=*}"; done) \
                 --out "docs/results/rehearsal-$where" > /dev/null
               for pair in before:control before:mixed control:mixed before:paper control:paper before:ldcov control:ldcov before:cctrl before:cldcov cctrl:cldcov before:mixed200 before:ctrl200 ctrl200:mixed200; do
-                $PY bench/ablations/paired.py "eval_out/rehearsal-$where-${pair%%:*}" "eval_out/rehearsal-$where-${pair#*:}" --by object \
+                $PY experiments/paired.py "eval_out/rehearsal-$where-${pair%%:*}" "eval_out/rehearsal-$where-${pair#*:}" --by object \
                   --out "docs/results/rehearsal-$where-${pair%%:*}-${pair#*:}" > /dev/null
               done
             done ;;

@@ -1,6 +1,6 @@
 """One table and one bar chart comparing several checkpoints on the same test views.
 
-    .venv/bin/python bench/ablations/methods.py --name grid --title "Grid size" \
+    .venv/bin/python experiments/methods.py --name grid --title "Grid size" \
         --method "8^3=runs/cpu-grid8/best.pt" --method "16^3=runs/cpu-grid16/best.pt" \
         --data data_out/synth13 --limit 390 --out docs/results
 
@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
         if not sep or not label or not path:
             ap.error(f"--method must be LABEL=CHECKPOINT, got {item!r}")
         pairs.append((label, path))
-    command = "python bench/ablations/methods.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command = "python experiments/methods.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     result, secs = run_eval([p for _, p in pairs], args.data, args.limit, depth_source=args.depth_source)
     from pc_from_image.evaluation.outputs import write_outputs
 

@@ -6,7 +6,7 @@ sign-test p-value (exact binomial, ties dropped). Lower is better for every metr
 The views of one object are not independent (same shape, 12 cameras), so ``--by object`` first
 averages each object's views and pairs the objects: fewer, independent units, honest p-values.
 
-    .venv/bin/python bench/ablations/paired.py eval_out/A eval_out/B [--by view|object] [--out docs/results/NAME-paired]
+    .venv/bin/python experiments/paired.py eval_out/A eval_out/B [--by view|object] [--out docs/results/NAME-paired]
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import math
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pc_from_image.io.atomic import atomic_write_text  # noqa: E402
 

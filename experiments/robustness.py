@@ -1,6 +1,6 @@
 """Robustness of a checkpoint to depth noise and to a wrong focal length (paper §4.4, Fig. (a), (b)).
 
-    .venv/bin/python bench/ablations/robustness.py --weights weights/pcfi-cpu-synth13.pt \
+    .venv/bin/python experiments/robustness.py --weights weights/pcfi-cpu-synth13.pt \
         --data data_out/synth13 --limit 130 --out docs/results
 
 Evaluates the test split once per setting (evaluation/perturb.py): Gaussian noise on the predicted
@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--only", choices=("noise", "focal"), default=None)
     ap.add_argument("--emd-points", type=int, default=1024)
     args = ap.parse_args(argv)
-    command = "python bench/ablations/robustness.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command = "python experiments/robustness.py " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     fast = {"emd_points": args.emd_points}
     t0 = time.perf_counter()
     clean_rows = sweep(args.weights, args.data, args.limit, [{}], fast)

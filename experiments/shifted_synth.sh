@@ -4,7 +4,7 @@
 # highlights, cluttered backgrounds only, and a wider field of view (stronger perspective).
 # ELEVATION="[45,70]" also moves the cameras above the training range (-10..40 degrees): a
 # viewpoint shift on top of the appearance shift (data_out/shifted-high, docs/results.md).
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 exec .venv/bin/pcfi synth --out "${1:-data_out/shifted}" -n "${N:-40}" --views 12 --size 128 --seed 1 -j "${JOBS:-2}" --preview \
   --set render.texture_probability=1 --set 'render.texture_amplitude_range=[0.3,0.6]' --set 'render.texture_frequency_range=[14,30]' \
   --set 'render.saturation_range=[0.6,1.0]' --set 'render.value_range=[0.2,0.6]' \

@@ -2,7 +2,7 @@
 # The training runs behind docs/results.md section 7 (issue 15, session 5), in the order they ran, on a
 # 2-core CPU shared with other jobs. Every run resumes exactly with the same command plus --resume.
 set -e
-cd "$(dirname "$0")/../.."
+cd "$(dirname "$0")/.."
 P=.venv/bin/pcfi
 D=data_out/synth13
 export OMP_NUM_THREADS=1   # two runs side by side, one core each

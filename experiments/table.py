@@ -1,6 +1,6 @@
 """One table of headline metrics (mean of the category means) from finished `pcfi evaluate` runs.
 
-    .venv/bin/python bench/ablations/table.py LABEL=eval_out/RUN [LABEL=eval_out/RUN ...] [--out docs/results/NAME]
+    .venv/bin/python experiments/table.py LABEL=eval_out/RUN [LABEL=eval_out/RUN ...] [--out docs/results/NAME]
 
 Prints markdown (and, with --out, writes NAME.md and NAME.json). Nothing is re-measured: the rows
 are the runs' own results.json, so the command that made each run is the one to cite for it.
@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pc_from_image.io.atomic import atomic_write_text  # noqa: E402
 

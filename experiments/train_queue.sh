@@ -4,8 +4,8 @@
 # lr 3e-4 cosine, warm-up 50) on top of the same pretrained depth network (runs/cpu-depth/best.pt).
 # The refinement pair continues the same pretrained depth + completion pair (runs/cpu-norefine)
 # for 150 joint steps, with and without the two refinement terms L_d and L_p.
-# Usage: bench/ablations/train_queue.sh [RUN...]   (e.g. cpu-refine-on cpu-refine-off)
-cd "$(dirname "$0")/../.."
+# Usage: experiments/train_queue.sh [RUN...]   (e.g. cpu-refine-on cpu-refine-off)
+cd "$(dirname "$0")/.."
 P=".venv/bin/pcfi train --data data_out/synth13 --preset cpu --batch-size 8 --no-progress"
 C="--steps 900 --lr 3e-4 --lr-schedule cosine --warmup-steps 50 --eval-every 450 --val-items 200 --init-from runs/cpu-depth/best.pt"
 J="--stage joint --init-from runs/cpu-norefine/last.pt --steps 150 --lr 1e-4 --lr-schedule cosine --warmup-steps 15 --eval-every 0 --val-items 200 --weight chamfer=10"

@@ -10,7 +10,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests" / "evaluation"))
-sys.path.insert(0, str(REPO / "bench" / "ablations"))
+sys.path.insert(0, str(REPO / "experiments"))
 
 from evaluation_helpers import make_eval_checkpoint, make_eval_data  # noqa: E402
 
@@ -34,7 +34,7 @@ def test_methods_writes_one_row_per_checkpoint(tiny, tmp_path):
     assert [m["label"] for m in report["methods"]] == ["grid", "pcn"]
     assert all(m["means"]["CD x1000"] > 0 for m in report["methods"])
     md = (tmp_path / "enc.md").read_text()
-    assert "| grid |" in md and "| pcn |" in md and "command: `python bench/ablations/methods.py" in md
+    assert "| grid |" in md and "| pcn |" in md and "command: `python experiments/methods.py" in md
     assert (tmp_path / "enc.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (tmp_path / "enc" / "results.md").exists()
 
@@ -102,7 +102,7 @@ def test_table_prints_the_runs_own_category_means_scaled(tmp_path):
 def test_curves_reads_samples_seen_and_flat_plane_matches_a_loop(tmp_path):
     import torch
 
-    from bench.ablations.curves import flat_plane_mae, read_curve
+    from experiments.curves import flat_plane_mae, read_curve
     from pc_from_image.config import get_preset
     from pc_from_image.data.dataset import SynthDataset
     from pc_from_image.training.samples import TrainingSamples
@@ -128,7 +128,7 @@ def test_curves_reads_samples_seen_and_flat_plane_matches_a_loop(tmp_path):
 
 
 def test_depth_error_of_the_flat_plane_has_no_shape_term_left_but_its_own(tmp_path):
-    from bench.ablations.depth_error import depth_errors
+    from experiments.depth_error import depth_errors
 
     data = make_eval_data(tmp_path / "data")
     flat = depth_errors(None, str(data), "test", 0)
