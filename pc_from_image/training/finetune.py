@@ -9,13 +9,10 @@ those, plus the silhouette's distance transform that L_p samples: no depth, no p
 A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
 and its preprocessing come from the starting checkpoint (``weights``). What adapts is ``train``
 (TRAIN_CHOICES), and with which terms is ``loss_weights`` over stages.FINETUNE_WEIGHTS. The
-default is the least harmful recipe under a measured domain shift (docs/results.md section 6;
-none of the eight tried lowered the Chamfer distance on held-out objects): the completion network
-alone, with L_p and its reverse, silhouette coverage (losses/refinement.py); the depth network,
-and with it the centre estimate, stays as trained. The paper's L_d made things worse in every
-variant tried: it is one-sided (partial -> full), so moving completed points onto the visible
-surface lowers it and nothing keeps the unseen back of the object; and the self-supervised terms have no scale anchor (scaling the
-scene about the camera leaves L_p and shrinks L_d), so a centre that adapts drifts the scale.
+default adapts the completion network alone, with L_p and its reverse, silhouette coverage
+(losses/refinement.py); the depth network, and with it the centre estimate, stays as trained.
+Why, and what the other recipes measured: docs/finetune.md ("Trained.") and docs/results.md
+section 6.
 ``decoder`` adapts the depth decoder and head only (the encoder, and so the centre, stay),
 ``depth`` the whole depth network, ``all`` everything. The losses reach the adapting part end
 to end (through the completion, the BPS gather and the back-projection); BatchNorm layers keep
@@ -32,11 +29,11 @@ target_weight 0 it is the control (rehearsal alone). docs/results.md section 6c 
 
 Data sources (``FinetuneConfig.data``, the --data grammar of data.sources):
     folder:DIR   photos + masks, paired as data.adapters.folder documents, each one made into the
-                 network input by inference.prepare, i.e. exactly what `pcfi reconstruct` feeds
+                 network input by preprocess.prepare, i.e. exactly what `pcfi reconstruct` feeds
                  the network (EXIF orientation, io.images mask rules, focal length from the
                  options / EXIF / default, crop margin, resize, normalisation); ``mask`` "auto"
                  gives a photo without a mask file or alpha channel the GrabCut mask of
-                 `pcfi reconstruct --mask auto` (inference.prepare.auto_mask)
+                 `pcfi reconstruct --mask auto` (preprocess.prepare.auto_mask)
     pix3d:ROOT   the train split (first ``pix3d_train_count`` records of ``pix3d_category``) of a
                  Pix3D tree: photo, mask and K (focal_length, 32 mm sensor) only, cropped as
                  Pix3DDataset crops (the framing `pcfi evaluate` scores on); the models are not read
