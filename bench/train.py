@@ -28,8 +28,9 @@ if __package__ in (None, ""):  # run as a script: the repo root, not bench/, goe
 import torch
 
 from bench.machine import machine
+from pc_from_image.training.stage_table import TRAIN_STAGES
 
-STAGES = ("depth", "completion", "joint", "psgn", "pcn")
+STAGES = TRAIN_STAGES  # every `pcfi train` stage (training/stage_table.py)
 JOINT_TARGET = 8.0
 
 

@@ -13,10 +13,11 @@ import typer
 
 from pc_from_image.cli.errors import fail
 from pc_from_image.config import PRESETS
+from pc_from_image.training.stage_table import TRAIN_STAGES
 
 
 def train(
-    stage: str = typer.Option("joint", "--stage", help="depth | completion | joint | psgn | pcn."),
+    stage: str = typer.Option("joint", "--stage", help=" | ".join(TRAIN_STAGES) + "."),
     data: str = typer.Option(..., "--data", metavar="DIR|synth:DIR", help="Rendered data set folder (from `pcfi synth` / `pcfi render`).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     preset: str = typer.Option("cpu", "--preset", help="Model preset: " + ", ".join(sorted(PRESETS)) + "."),

@@ -4,7 +4,7 @@ For every checkpoint (any kind `pcfi train` writes: the grid pipeline of any sta
 views of the split are run through the network in a fixed order under ``torch.inference_mode``,
 the network inputs made exactly as in training (training.samples.TrainingSamples: the checkpoint's
 input size and normalisation, K carried through the resize) and the forward taken from
-training.stages.StageForward:
+training.stages.StageForward, the stage row's ``eval_forward`` (training/stage_table.py):
 
     kind / stage                    forward                            measured
     pipeline, completion/pcn/joint  image, mask, K -> everything       points + depth
@@ -35,8 +35,17 @@ from pc_from_image.evaluation.aggregate import aggregate
 from pc_from_image.evaluation.config import EvalConfig
 from pc_from_image.evaluation.per_view import ALL_KEYS, DEPTH_KEYS, POINT_KEYS, depth_errors, point_metrics
 from pc_from_image.evaluation.sources import EVAL_DATA_KINDS, ViewSource, open_source
+from pc_from_image.training.stage_table import STAGES
 
-_FORWARD_STAGE = {"psgn": "psgn", "depth": "depth"}  # every other stage: the full image -> points forward
+# What each eval forward (training.stages.FORWARDS) produces: the metric keys a checkpoint is scored on.
+_MEASURED = {"points": POINT_KEYS, "depth": DEPTH_KEYS, "full": POINT_KEYS + DEPTH_KEYS}
+
+
+def _eval_forward(ckpt: dict[str, Any]) -> str:
+    """The forward `pcfi evaluate` runs for a checkpoint: its stage row's ``eval_forward``; a stage
+    this version does not know runs the full image -> points forward."""
+    row = STAGES.get(ckpt["stage"])
+    return row.eval_forward if row is not None else "full"
 
 
 @dataclass
@@ -128,7 +137,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     models = [load_model(w, dev) for w in cfg.weights]
     if cfg.perturbed() or cfg.depth_source != "predicted":
         for (_, ckpt), path in zip(models, cfg.weights):
-            if ckpt["model_kind"] != "pipeline" or ckpt["stage"] == "depth":
+            if ckpt["model_kind"] != "pipeline" or _eval_forward(ckpt) != "full":
                 raise ValueError(
                     f"{path}: depth noise, focal errors and GT depth need a depth-intermediation checkpoint that completes clouds, "
                     f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale / --depth-source"
@@ -195,11 +204,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
 
 
 def _measured(ckpt: dict[str, Any]) -> tuple[str, ...]:
-    if ckpt["model_kind"] == "psgn":
-        return POINT_KEYS
-    if ckpt["stage"] == "depth":
-        return DEPTH_KEYS
-    return POINT_KEYS + DEPTH_KEYS
+    return _MEASURED[_eval_forward(ckpt)]
 
 
 def _run_model(
@@ -228,7 +233,7 @@ def _run_model(
 
         forward = SwappedDepthForward(model, "shape" if cfg.depth_source == "gt-center" else "center").eval()
     else:
-        forward = StageForward(model, _FORWARD_STAGE.get(ckpt["stage"], "joint")).eval()
+        forward = StageForward(model, ckpt["stage"], _eval_forward(ckpt)).eval()
     samples = TrainingSamples(Subset(src.views, indices), model.config)
     loader = DataLoader(samples, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
     records: list[dict[str, Any]] = []

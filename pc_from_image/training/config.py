@@ -19,8 +19,10 @@ from typing import Any
 from pc_from_image.data.sources import parse_data_spec
 from pc_from_image.devices import DEVICES
 from pc_from_image.overrides import parse_assignments, with_overrides  # noqa: F401  (parse_assignments: the CLI imports it from here)
+from pc_from_image.training.stage_table import STAGES as STAGE_TABLE
+from pc_from_image.training.stage_table import TRAIN_STAGES
 
-STAGES = ("depth", "completion", "joint", "psgn", "pcn")
+STAGES = TRAIN_STAGES  # the --stage choices: the rows of training/stage_table.py that `pcfi train` runs
 PRELOADS = ("memory", "memmap", "lazy")
 LR_SCHEDULES = ("constant", "cosine")
 TRAIN_DATA_KINDS = ("synth",)  # training needs the rendered sets' depth and GT points
@@ -30,7 +32,7 @@ TRAIN_DATA_KINDS = ("synth",)  # training needs the rendered sets' depth and GT 
 class TrainConfig:
     """One training run: what to train, on which data, for how long, where to write it."""
 
-    stage: str = "joint"  # depth | completion | joint | psgn | pcn (docs/training.md)
+    stage: str = "joint"  # depth | completion | joint | psgn | pcn: a row of training/stage_table.py (docs/training.md)
     data: str = ""  # --data: a rendered data set, DIR or synth:DIR (manifest.json, as `pcfi synth` / `pcfi render` write; data.sources grammar)
     out: str = ""  # run folder: last.pt, best.pt, log.jsonl, config.json
     preset: str = "cpu"  # model preset name (pc_from_image.config.PRESETS)
@@ -94,8 +96,9 @@ class TrainConfig:
             raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
         if self.preload not in PRELOADS:
             raise ValueError(f"preload must be one of {PRELOADS}, got {self.preload!r}")
-        if self.completion_cache and self.stage != "completion":
-            raise ValueError(f"completion_cache is for stage completion (cached GT partial clouds), not {self.stage!r}")
+        if self.completion_cache and not STAGE_TABLE[self.stage].cached_encodings:
+            cached = " / ".join(name for name in STAGES if STAGE_TABLE[name].cached_encodings)
+            raise ValueError(f"completion_cache is for stage {cached} (cached GT partial clouds), not {self.stage!r}")
         if self.cache_depth_from and not self.completion_cache:
             raise ValueError("cache_depth_from names the depth network of a completion cache; give completion_cache too")
         if self.cache_views < 0:

@@ -61,10 +61,11 @@ from pc_from_image.data.sources import DataSpec, parse_data_spec
 from pc_from_image.devices import DEVICES
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
 from pc_from_image.losses.joint import LossWeights
-from pc_from_image.training.checkpoint import CheckpointError, load_checkpoint, model_config_of
+from pc_from_image.training.checkpoint import MODELS, CheckpointError, load_checkpoint, model_config_of
 from pc_from_image.training.config import LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.loop import LAST, TrainResult, _Run, epoch_batches, evenly_spaced, labelled_samples, to_device
+from pc_from_image.training.stage_table import STAGES
 from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_weights
 
 STAGE = "finetune"
@@ -73,8 +74,14 @@ SOURCE_KINDS = ("synth",)  # --source: labelled, so a rendered data set
 MASK_MODES = ("file", "auto")  # FinetuneConfig.mask: a folder photo's mask file / alpha only, or GrabCut where it has neither
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
 WEIGHT_NAMES = tuple(FINETUNE_WEIGHTS)  # L_d, L_p (the paper's eqs. 2, 3) and silhouette coverage (ours)
-# FinetuneConfig.train -> the sub-networks that adapt (parameter-name prefixes; "" = all).
-TRAIN_CHOICES = {"decoder": ("depth_net.decoder", "depth_net.head"), "depth": ("depth_net",), "completion": ("completion",), "all": ("",)}
+# FinetuneConfig.train -> the sub-networks that adapt (parameter-name prefixes; "" = all): what the
+# depth, completion and joint stages train (training/stage_table.py), or the depth decoder + head.
+TRAIN_CHOICES = {
+    "decoder": ("depth_net.decoder", "depth_net.head"),
+    "depth": STAGES["depth"].trains,
+    "completion": STAGES["completion"].trains,
+    "all": STAGES["joint"].trains,
+}
 ITEM_KEYS = ("image", "mask", "K", "silhouette_dt", "index")
 
 
@@ -379,7 +386,7 @@ class _FinetuneRun(_Run):
     def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
         # The network was built from this very checkpoint's config: every sub-network fits.
         start_path, ckpt = self._start
-        return start_path, ckpt, ["depth_net", "completion"], {}
+        return start_path, ckpt, list(MODELS["pipeline"].components), {}
 
     def _trained_components(self) -> tuple[str, ...]:
         return TRAIN_CHOICES[self.cfg.train]

@@ -10,14 +10,17 @@
     finetune    DepthIntermediationNet  everything    as joint, on unlabeled photos             L_d + L_p only (no ground truth;
                                                                                                 training/finetune.py)
 
-The grid targets (delta, confidence) are dropped whenever the completion is the PCN one: it has
-no grid. Frozen parts get ``requires_grad = False`` so DistributedDataParallel only synchronises
-what the stage trains.
+The rows of this table are data in training/stage_table.py STAGES (network, trained parts,
+default weights, forward, score); this module turns a row into what a run uses. The grid targets
+(delta, confidence) are dropped whenever the completion is the PCN one: it has no grid. Frozen
+parts get ``requires_grad = False`` so DistributedDataParallel only synchronises what the stage
+trains.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable
 
 import torch
 from torch import nn
@@ -27,75 +30,64 @@ from pc_from_image.geometry.projection import backproject_object
 from pc_from_image.losses.grid_targets import confidence_loss, delta_loss
 from pc_from_image.losses.joint import LossWeights, joint_loss
 from pc_from_image.training.config import TrainConfig, apply_overrides
+from pc_from_image.training.stage_table import STAGES, get_stage
 
 _GRID_TERMS = ("delta", "confidence")
-# Fine-tuning's default terms (no ground truth). Measured on a viewpoint + appearance shift
-# (docs/results.md section 6): the paper's L_d + L_p made the Chamfer distance much worse whatever
-# adapted; L_p with its reverse, silhouette coverage, on the completion alone was the least
-# harmful (CD slightly worse on held-out objects, IoU slightly better). L_d stays available
-# (--weight partial_to_full=1).
-FINETUNE_WEIGHTS = {"partial_to_full": 0.0, "projection": 1.0, "coverage": 1.0}
-_GT_TERMS = ("depth", "depth_l1", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")  # need ground truth
+# Fine-tuning's default terms (no ground truth; why these: the finetune row of stage_table.STAGES).
+FINETUNE_WEIGHTS = STAGES["finetune"].loss_weights
 
 
 def model_kind(stage: str) -> str:
-    """"psgn" for the PSGN baseline stage, "pipeline" for the others."""
-    return "psgn" if stage == "psgn" else "pipeline"
+    """The models.build.MODELS kind the stage trains ("psgn" for the PSGN baseline, else "pipeline")."""
+    return get_stage(stage).model_kind
 
 
 def model_config_for(cfg: TrainConfig) -> ModelConfig:
-    """Preset + overrides; the pcn stage switches the completion to the PCN baseline."""
+    """Preset + overrides; a stage with its own completion (pcn: the PCN baseline) switches to it."""
     model_cfg = apply_overrides(get_preset(cfg.preset), cfg.overrides)
-    if cfg.stage == "pcn":
-        if "completion_kind" in cfg.overrides and cfg.overrides["completion_kind"] != "pcn":
-            raise ValueError(f"stage pcn trains the PCN completion; drop completion_kind={cfg.overrides['completion_kind']!r}")
-        model_cfg.completion_kind = "pcn"
+    forced = get_stage(cfg.stage).completion_kind
+    if forced is not None:
+        if "completion_kind" in cfg.overrides and cfg.overrides["completion_kind"] != forced:
+            raise ValueError(
+                f"stage {cfg.stage} trains the {forced.upper()} completion; drop completion_kind={cfg.overrides['completion_kind']!r}"
+            )
+        model_cfg.completion_kind = forced
     return model_cfg.validate()
 
 
 def trained_components(stage: str) -> tuple[str, ...]:
-    """Top-level sub-networks whose parameters the stage optimises ("" = all of them)."""
-    return {"depth": ("depth_net",), "completion": ("completion",), "pcn": ("completion",)}.get(stage, ("",))
+    """Top-level sub-networks whose parameters the stage optimises ("" = all of them). A stage this
+    version does not know (a checkpoint's) counts as having trained everything."""
+    return STAGES[stage].trains if stage in STAGES else ("",)
+
+
+def default_weights(stage: str) -> LossWeights:
+    """The stage's row weights: its terms as listed, every other term 0, the settings LossWeights'."""
+    return dataclasses.replace(LossWeights().without_terms(), **get_stage(stage).loss_weights)
 
 
 def stage_weights(stage: str, model_cfg: ModelConfig, overrides: dict[str, float], preset: str | None = None) -> LossWeights:
     """The stage's default LossWeights, minus grid terms for a PCN completion and the key-point
     Chamfer where the key points are the output (fold=false: it would repeat the Chamfer), plus the
-    preset's PRESET_LOSS_SETTINGS, plus ``overrides``."""
-    if stage == "depth":
-        w = LossWeights.depth_stage()
-    elif stage in ("completion", "pcn"):
-        w = LossWeights.completion_stage()
-    elif stage == "joint":
-        w = LossWeights.joint()
-    elif stage == "psgn":
-        w = LossWeights().without_terms()
-        w.chamfer = 1.0
-    elif stage == "finetune":
-        w = LossWeights().without_terms()
-        for name, value in FINETUNE_WEIGHTS.items():
-            setattr(w, name, value)
-    else:
-        raise ValueError(f"unknown stage {stage!r}")
-    if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "pcn":
+    preset's PRESET_LOSS_SETTINGS, plus ``overrides``. ValueError when a term the stage cannot
+    have is not 0 (the row's ``unsupported``) or when none of its ``needs_one_of`` is."""
+    row = get_stage(stage)
+    w = default_weights(stage)
+    pipeline = row.model_kind == "pipeline"
+    if pipeline and model_cfg.completion_kind == "pcn":
         for name in _GRID_TERMS:
             setattr(w, name, 0.0)
-    if model_kind(stage) == "pipeline" and model_cfg.completion_kind == "grid" and not model_cfg.completion.fold:
+    if pipeline and model_cfg.completion_kind == "grid" and not model_cfg.completion.fold:
         w.keypoint_chamfer = 0.0
     w = dataclasses.replace(w, **{**PRESET_LOSS_SETTINGS.get(preset or "", {}), **overrides})
-    if stage == "psgn" and any(getattr(w, n) for n in ("depth", "depth_l1", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full")):
-        raise ValueError("stage psgn predicts points only: it supports the chamfer and projection loss weights")
-    if model_cfg.completion_kind == "pcn" and any(getattr(w, n) for n in _GRID_TERMS):
+    # Only a pipeline network has a completion; the PSGN row forbids the grid terms itself.
+    if pipeline and model_cfg.completion_kind == "pcn" and any(getattr(w, n) for n in _GRID_TERMS):
         raise ValueError("the PCN completion has no grid: loss weights delta and confidence must be 0")
-    if stage == "depth" and any(getattr(w, n) for n in ("chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection")):
-        raise ValueError("stage depth runs the depth network only: it supports the depth, depth_l1 and center loss weights")
-    if stage == "finetune":
-        if any(getattr(w, n) for n in _GT_TERMS):
-            raise ValueError("stage finetune has no ground truth: it supports the partial_to_full, projection and coverage loss weights only")
-        if not (w.partial_to_full or w.projection or w.coverage):
-            raise ValueError("stage finetune: loss weights partial_to_full, projection and coverage are all 0; nothing to minimise")
-    if stage in ("completion", "pcn") and any(getattr(w, n) for n in ("depth", "depth_l1", "center", "partial_to_full")):
-        raise ValueError(f"stage {stage} has no predicted depth: loss weights depth, depth_l1, center and partial_to_full must be 0")
+    if any(getattr(w, n) for n in row.unsupported):
+        raise ValueError(row.unsupported_reason)
+    if row.needs_one_of and not any(getattr(w, n) for n in row.needs_one_of):
+        names = ", ".join(row.needs_one_of[:-1]) + " and " + row.needs_one_of[-1]
+        raise ValueError(f"stage {stage}: loss weights {names} are all 0; nothing to minimise")
     return w
 
 
@@ -128,8 +120,8 @@ def stage_loss(
 
 
 def score_name(stage: str) -> str:
-    """The validation number that picks best.pt (lower is better); finetune has no GT: its own loss."""
-    return "total" if stage in ("depth", "finetune") else "chamfer"
+    """The validation number that picks best.pt (lower is better): the row's ``score``."""
+    return get_stage(stage).score
 
 
 def set_trainable(model: nn.Module, stage: str, components: tuple[str, ...] | None = None) -> list[nn.Parameter]:
@@ -162,30 +154,58 @@ def set_mode(model: nn.Module, stage: str, training: bool, components: tuple[str
             module.train()
 
 
+def _points_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    # The PSGN baseline: image, mask -> points.
+    return model(batch["image"], batch["mask"])
+
+
+def _depth_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    # The depth network alone: relative depth and the centre it places.
+    from pc_from_image.models.depth import center_from_code
+
+    depth, code = model.depth_net(batch["image"], batch["mask"])
+    center = center_from_code(code, batch["K"].to(depth.dtype), model.config.depth.input_size)
+    return {"depth_rel": depth, "center_code": code, "center": center}
+
+
+def _gt_partial_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    # The completion of the ground-truth partial cloud (GT depth, GT centre); from its cached
+    # encoding when the batch carries one (training.completion_cache).
+    if "encoding" in batch:
+        return model.completion(batch["encoding"])
+    partial, valid = backproject_object(batch["gt_depth_rel"][:, 0], batch["mask"][:, 0], batch["K"], batch["gt_center"])
+    return model.complete(partial, valid)
+
+
+def _full_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    # The whole pipeline: image, mask, K -> depth, partial cloud, completion.
+    return model(batch["image"], batch["mask"], batch["K"])
+
+
+# Stage.forward / Stage.eval_forward name -> (network, batch) -> the outputs the losses need.
+FORWARDS: dict[str, Callable[[nn.Module, dict[str, torch.Tensor]], dict[str, torch.Tensor]]] = {
+    "points": _points_forward,
+    "depth": _depth_forward,
+    "gt_partial": _gt_partial_forward,
+    "full": _full_forward,
+}
+
+
 class StageForward(nn.Module):
     """forward(batch) -> the outputs the stage's losses need; the module DDP wraps.
 
     batch: the collated TrainingSamples dict (see training/samples.py), on the model's device.
+    forward: a FORWARDS name instead of the stage's own (`pcfi evaluate` runs a row's eval_forward).
     """
 
-    def __init__(self, model: nn.Module, stage: str) -> None:
+    def __init__(self, model: nn.Module, stage: str, forward: str | None = None) -> None:
         super().__init__()
         self.model = model
         self.stage = stage
+        name = get_stage(stage).forward if forward is None else forward
+        if name not in FORWARDS:
+            raise ValueError(f"forward must be one of {tuple(FORWARDS)}, got {name!r}")
+        self._run = FORWARDS[name]
 
     def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        m = self.model
-        if self.stage == "psgn":
-            return m(batch["image"], batch["mask"])
-        if self.stage == "depth":
-            from pc_from_image.models.depth import center_from_code
-
-            depth, code = m.depth_net(batch["image"], batch["mask"])
-            center = center_from_code(code, batch["K"].to(depth.dtype), m.config.depth.input_size)
-            return {"depth_rel": depth, "center_code": code, "center": center}
-        if self.stage == "completion" and "encoding" in batch:  # training.completion_cache
-            return m.completion(batch["encoding"])
-        if self.stage in ("completion", "pcn"):
-            partial, valid = backproject_object(batch["gt_depth_rel"][:, 0], batch["mask"][:, 0], batch["K"], batch["gt_center"])
-            return m.complete(partial, valid)
-        return m(batch["image"], batch["mask"], batch["K"])
+        return self._run(self.model, batch)
