@@ -60,18 +60,19 @@ def time_stage(stage: str, data: Path, out: Path, preset: str, batch: int, warmu
     """Time `steps` real training steps after `warmup` ones; budget_s stops the timed steps early
     once that many seconds are spent on them (never before 2 timed steps). train_fields: more
     TrainConfig fields (e.g. completion_cache); building a completion cache is not timed."""
+    from pc_from_image.training.batches import epoch_batches, to_device
     from pc_from_image.training.config import TrainConfig
     from pc_from_image.training.distributed import setup_distributed
-    from pc_from_image.training.loop import _Run, epoch_batches, to_device
+    from pc_from_image.training.loop import Trainer
 
     cfg = TrainConfig(stage=stage, data=str(data), out=str(out), preset=preset, batch_size=batch, steps=10**6, device=device, amp=amp, progress=False,
                       **train_fields).validate()
     cuda = device != "cpu" and torch.cuda.is_available()
     if cuda:
         torch.cuda.reset_peak_memory_stats()
-    run = _Run(cfg, setup_distributed(device), None)
-    run._build()
-    run._data()
+    run = Trainer(cfg, setup_distributed(device))
+    run.build()
+    run.load_data()
     fetch, step, cpu = [], [], []
     epoch = 0
     timed_since = None
@@ -87,7 +88,7 @@ def time_stage(stage: str, data: Path, out: Path, preset: str, batch: int, warmu
         batches = epoch_batches(run.sampler, epoch, batch)
         if not batches:
             raise ValueError(f"{data}: no full batch of {batch} samples in an epoch; render more views or lower the batch")
-        loader = iter(run._loader(run.train_set, batches, epoch))
+        loader = iter(run.loader(run.train_set, batches, epoch))
         while _more():
             if len(step) == warmup and timed_since is None:
                 timed_since = time.perf_counter()

@@ -127,8 +127,8 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     from pc_from_image.devices import resolve_device
     from pc_from_image.evaluation.provenance import git_commit
     from pc_from_image.metrics.normalize import get_protocol
+    from pc_from_image.training.batches import evenly_spaced
     from pc_from_image.training.checkpoint import load_model
-    from pc_from_image.training.loop import evenly_spaced
 
     dev = resolve_device(cfg.device)
     spec = parse_data_spec(cfg.data, EVAL_DATA_KINDS)
@@ -218,7 +218,7 @@ def _run_model(
     advance: Callable[[int], None],
 ) -> list[dict[str, Any]]:
     """Per-view records of one model, in the order of ``indices``."""
-    from pc_from_image.training.loop import to_device
+    from pc_from_image.training.batches import to_device
     from pc_from_image.training.samples import TrainingSamples
     from pc_from_image.training.stages import StageForward
 

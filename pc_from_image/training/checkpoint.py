@@ -45,6 +45,17 @@ from pc_from_image.models.build import (  # noqa: F401
 _REQUIRED = REQUIRED_KEYS
 
 
+def to_cpu(obj: Any) -> Any:
+    """A copy of nested dicts / lists / tuples with every tensor on the CPU (checkpoints load anywhere)."""
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().cpu()
+    if isinstance(obj, dict):
+        return type(obj)((k, to_cpu(v)) for k, v in obj.items())
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(to_cpu(v) for v in obj)
+    return obj
+
+
 def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
     """Write ``payload`` (see the module docstring) to ``path`` atomically; returns the path.
 

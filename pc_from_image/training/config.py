@@ -59,7 +59,7 @@ class TrainConfig:
     cache_depth_from: str = ""  # checkpoint whose frozen depth network makes the cached partial clouds; "" = ground-truth depth
     device: str = "auto"  # auto (cuda when present) | cpu | cuda
     amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
-    init_from: str | list[str] | None = None  # checkpoint(s) of earlier stages whose matching networks start this one (see loop.choose_init_sources)
+    init_from: str | list[str] | None = None  # checkpoint(s) of earlier stages whose matching networks start this one (see init_from.choose_init_sources)
     resume: bool = False  # continue OUT/last.pt at its step with its optimizer and RNG state
     progress: bool = True  # show the rich progress bar (rank 0 only)
 

@@ -6,8 +6,9 @@ nearest predicted full point) and L_p (eq. 3, full-cloud points projected outsid
 silhouette). Both need only the photo, its mask and its camera, so an item here has exactly
 those, plus the silhouette's distance transform that L_p samples: no depth, no points.
 
-A fine-tuning run is the training loop (training/loop.py) with stage ``finetune``: the network
-and its preprocessing come from the starting checkpoint (``weights``). What adapts is ``train``
+A fine-tuning run is the training loop (training/loop.py ``Trainer``, subclassed here as
+``FinetuneTrainer``) with stage ``finetune``: the network and its preprocessing come from the
+starting checkpoint (``weights``). What adapts is ``train``
 (TRAIN_CHOICES), and with which terms is ``loss_weights`` over stages.FINETUNE_WEIGHTS. The
 default adapts the completion network alone, with L_p and its reverse, silhouette coverage
 (losses/refinement.py); the depth network, and with it the centre estimate, stays as trained.
@@ -61,10 +62,14 @@ from pc_from_image.data.sources import DataSpec, parse_data_spec
 from pc_from_image.devices import DEVICES
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
 from pc_from_image.losses.joint import LossWeights
+from pc_from_image.training.batches import epoch_batches, evenly_spaced, to_device
 from pc_from_image.training.checkpoint import MODELS, CheckpointError, load_checkpoint, model_config_of
 from pc_from_image.training.config import LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
-from pc_from_image.training.loop import LAST, TrainResult, _Run, epoch_batches, evenly_spaced, labelled_samples, to_device
+from pc_from_image.training.init_from import InitSource
+from pc_from_image.training.loop import Trainer, TrainResult
+from pc_from_image.training.run_folder import LAST
+from pc_from_image.training.samples import labelled_samples
 from pc_from_image.training.stage_table import STAGES
 from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_weights
 
@@ -357,12 +362,12 @@ def set_finetune_mode(model: nn.Module, training: bool, freeze_bn: bool, compone
                 m.eval()
 
 
-class _FinetuneRun(_Run):
-    """training.loop._Run with the network from ``weights`` and the unlabeled data (module docstring)."""
+class FinetuneTrainer(Trainer):
+    """training.loop.Trainer with the network from ``weights`` and the unlabeled data (module docstring)."""
 
     cfg: FinetuneConfig
 
-    def _model_config(self) -> ModelConfig:
+    def model_config(self) -> ModelConfig:
         if self.resumed is not None:
             path = self.out / LAST
             self.origin = dict(self.resumed["config"].get("source") or {})
@@ -383,22 +388,22 @@ class _FinetuneRun(_Run):
             self.origin.update(source_supervision(ckpt, model_cfg))
         return model_cfg
 
-    def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
+    def init_source(self, path: Path) -> InitSource:
         # The network was built from this very checkpoint's config: every sub-network fits.
         start_path, ckpt = self._start
-        return start_path, ckpt, list(MODELS["pipeline"].components), {}
+        return InitSource(start_path, ckpt, list(MODELS["pipeline"].components), {})
 
-    def _trained_components(self) -> tuple[str, ...]:
+    def trained_components(self) -> tuple[str, ...]:
         return TRAIN_CHOICES[self.cfg.train]
 
-    def _set_mode(self, training: bool) -> None:
+    def set_train_mode(self, training: bool) -> None:
         set_finetune_mode(self.model, training, self.cfg.freeze_bn, TRAIN_CHOICES[self.cfg.train])
 
-    def _validate_at_start(self) -> bool:
+    def validate_at_start(self) -> bool:
         # The starting weights' held-out loss is the "before" number, and best.pt is never worse than it.
         return True
 
-    def _data(self) -> None:
+    def load_data(self) -> None:
         cfg = self.cfg
         self._source_data()
         spec = cfg.data_spec()
@@ -447,19 +452,19 @@ class _FinetuneRun(_Run):
     def _source_items(self, step: int) -> dict[str, Any]:
         return default_collate([self.source_set[i] for i in self._source_indices(step)])
 
-    def _training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        total, parts = super()._training_loss(batch)
+    def training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        total, parts = super().training_loss(batch)
         total = self.cfg.target_weight * total
         if self.source_set is not None:
-            supervised, source_parts = self._loss_of(to_device(self._source_items(self.step), self.device), self.source_weights)
+            supervised, source_parts = self.loss_of(to_device(self._source_items(self.step), self.device), self.source_weights)
             total = total + self.cfg.source_weight * supervised
             parts["source"] = supervised.detach()
             if "chamfer" in source_parts:
                 parts["source_chamfer"] = source_parts["chamfer"]
         return total, parts
 
-    def _payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
-        payload = super()._payload(metrics)
+    def payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
+        payload = super().payload(metrics)
         payload["config"]["source"] = dict(self.origin)
         return payload
 
@@ -482,7 +487,7 @@ def finetune(cfg: FinetuneConfig, console=None) -> TrainResult:
     cfg.validate()
     ctx: DistContext = setup_distributed(cfg.device)
     try:
-        result = _FinetuneRun(cfg, ctx, console).run()
+        result = FinetuneTrainer(cfg, ctx, console).run()
         barrier(ctx)
         return result
     finally:

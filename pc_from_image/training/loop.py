@@ -6,6 +6,11 @@ Adam on the stage's parameters -> steps over a seeded, resumable data order -> v
 ``val`` split every ``eval_every`` steps (best.pt keeps the lowest score) -> last.pt every
 ``checkpoint_every_s`` seconds and at the end. Only rank 0 writes files.
 
+``Trainer`` is that run as a class: `pcfi finetune` (training/finetune.py) is a subclass that
+overrides its hooks, and benchmarks drive its steps. The helpers live beside it: batches.py (data
+order, device moves), schedule.py (learning rate), precision.py (autocast), init_from.py
+(--init-from), run_folder.py (file names, log.jsonl), progress.py (the progress bar).
+
 Determinism: the data order of epoch e is DistributedSampler(seed, epoch e), and a resumed run
 skips the batches already done in its epoch, so (with the same thread count) N + M steps
 resumed equal N + M steps in one go.
@@ -14,7 +19,6 @@ resumed equal N + M steps in one go.
 from __future__ import annotations
 
 import json
-import math
 import signal
 import threading
 import time
@@ -22,7 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
 import torch
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
@@ -31,6 +34,9 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler, Subset
 from pc_from_image.config import ModelConfig
 from pc_from_image.io.atomic import atomic_write_text
 from pc_from_image.losses.joint import LossWeights
+
+# Re-exported: callers (evaluation, experiments/, tests) import these from here.
+from pc_from_image.training.batches import batch_len, epoch_batches, evenly_spaced, to_device  # noqa: F401
 from pc_from_image.training.checkpoint import (
     CheckpointError,
     build_model,
@@ -38,13 +44,18 @@ from pc_from_image.training.checkpoint import (
     load_checkpoint,
     load_components,
     load_state,
-    matching_components,
     save_checkpoint,
+    to_cpu,
 )
 from pc_from_image.training.config import TrainConfig
 from pc_from_image.training.distributed import DistContext, all_reduce_sum, barrier, setup_distributed, teardown
+from pc_from_image.training.init_from import InitSource, check_init_from, choose_init_sources
+from pc_from_image.training.precision import as_float32, autocast
+from pc_from_image.training.progress import Progress
 from pc_from_image.training.rng import capture_rng, restore_rng, seed_everything
-from pc_from_image.training.samples import TrainingSamples
+from pc_from_image.training.run_folder import BEST, CONFIG, LAST, LOG, JsonlLog  # noqa: F401  (LOG: the run folder's names, importable from here)
+from pc_from_image.training.samples import PRELOAD, labelled_samples, stored_points  # noqa: F401  (labelled_samples: finetune imports it from here)
+from pc_from_image.training.schedule import learning_rate
 from pc_from_image.training.stages import (
     StageForward,
     model_config_for,
@@ -56,32 +67,6 @@ from pc_from_image.training.stages import (
     stage_weights,
     trained_components,
 )
-
-LAST = "last.pt"
-BEST = "best.pt"
-LOG = "log.jsonl"
-CONFIG = "config.json"
-_PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
-# Short names keep the progress line within a terminal; log.jsonl has the full names.
-_SHORT = {"total": "loss", "depth": "dep", "depth_l1": "dl1", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
-          "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp", "coverage": "cov", "source": "src"}
-
-
-def choose_init_sources(inits: list[tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]]) -> list[list[str]]:
-    """Which fitting sub-networks to load from each of several --init-from checkpoints, in order.
-
-    A later checkpoint replaces a sub-network only if its own stage trained it (a completion-stage
-    file also carries the depth network it was started from, untouched, or a random one), so
-    ``--init-from depth/best.pt --init-from completion/best.pt`` takes each network from the run
-    that trained it. A sub-network that no listed stage trained comes from the first file that fits.
-    """
-    chosen: dict[str, int] = {}
-    for i, (_path, ckpt, ok, _bad) in enumerate(inits):
-        trained = trained_components(ckpt["stage"])
-        for comp in ok:
-            if comp not in chosen or "" in trained or comp in trained:
-                chosen[comp] = i
-    return [[c for c in inits[i][2] if chosen.get(c) == i] for i in range(len(inits))]
 
 
 @dataclass
@@ -101,135 +86,6 @@ class TrainResult:
         return self.rank == 0
 
 
-def learning_rate(cfg: TrainConfig, step: int) -> float:
-    """Learning rate of the update that takes the run from ``step`` to ``step + 1``."""
-    scale = min(1.0, (step + 1) / cfg.warmup_steps) if cfg.warmup_steps else 1.0
-    if cfg.lr_schedule == "cosine":
-        scale *= 0.5 * (1.0 + math.cos(math.pi * min(step, cfg.steps) / max(cfg.steps, 1)))
-    return cfg.lr * scale
-
-
-def epoch_batches(sampler: DistributedSampler, epoch: int, batch_size: int, skip: int = 0) -> list[list[int]]:
-    """This rank's full batches of ``epoch`` (sampler order), without the first ``skip``."""
-    sampler.set_epoch(epoch)
-    order = list(sampler)
-    n = len(order) // batch_size
-    return [order[i * batch_size : (i + 1) * batch_size] for i in range(skip, n)]
-
-
-def to_device(batch: dict[str, Any], device: torch.device) -> dict[str, Any]:
-    return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
-
-
-def to_cpu(obj: Any) -> Any:
-    """A copy of nested dicts / lists / tuples with every tensor on the CPU (checkpoints load anywhere)."""
-    if isinstance(obj, torch.Tensor):
-        return obj.detach().cpu()
-    if isinstance(obj, dict):
-        return type(obj)((k, to_cpu(v)) for k, v in obj.items())
-    if isinstance(obj, (list, tuple)):
-        return type(obj)(to_cpu(v) for v in obj)
-    return obj
-
-
-def as_float32(outputs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Losses run in float32 even when the forward ran under autocast."""
-    return {k: v.float() if isinstance(v, torch.Tensor) and v.is_floating_point() else v for k, v in outputs.items()}
-
-
-def autocast(device: torch.device, enabled: bool):
-    """fp16 on CUDA, bf16 on the CPU (the CPU has no fast fp16 kernels)."""
-    dtype = torch.float16 if device.type == "cuda" else torch.bfloat16
-    return torch.autocast(device_type=device.type, dtype=dtype, enabled=enabled)
-
-
-def evenly_spaced(n_items: int, count: int) -> list[int]:
-    """``count`` indices spread over range(n_items) (all of them when count is 0 or >= n_items)."""
-    if count <= 0 or count >= n_items:
-        return list(range(n_items))
-    return sorted(set(np.linspace(0, n_items - 1, count).round().astype(int).tolist()))
-
-
-def labelled_samples(
-    data: str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int
-) -> TrainingSamples:
-    """One split of a `pcfi synth` data set as network inputs + the targets ``weights`` need
-    (the silhouette distance for L_p, the grid-head targets for delta / confidence)."""
-    from pc_from_image.data.dataset import SynthDataset
-
-    views = SynthDataset(data, split, categories=categories, preload=preload, n_points=gt_points)
-    return TrainingSamples(
-        views,
-        model_cfg,
-        with_silhouette_dt=bool(weights.projection),
-        grid_targets_k=model_cfg.completion.grid_k if (weights.delta or weights.confidence) else 0,
-        confidence_sigma=weights.confidence_sigma,
-        confidence_rule=weights.confidence_target,
-    )
-
-
-def _batch_len(batch: dict[str, Any]) -> int:
-    """Samples in a collated batch: the leading size of its first tensor (batches of different
-    sources carry different keys: photos, cached encodings)."""
-    return int(next(v for v in batch.values() if isinstance(v, torch.Tensor)).shape[0])
-
-
-def _stored_points(data: str | Path) -> int:
-    """GT surface samples stored per object in a `pcfi synth` data set (its manifest's gt_points)."""
-    return int(json.loads((Path(data) / "manifest.json").read_text())["gt_points"])
-
-
-class _JsonlLog:
-    """Appends one JSON object per line; rank 0 only (others get a no-op)."""
-
-    def __init__(self, path: Path, enabled: bool) -> None:
-        self.path = path
-        self.enabled = enabled
-
-    def write(self, record: dict[str, Any]) -> None:
-        if not self.enabled:
-            return
-        line = json.dumps({"time": round(time.time(), 3), **record}, sort_keys=True) + "\n"
-        with open(self.path, "a", encoding="utf-8") as f:
-            f.write(line)
-
-
-class _Progress:
-    """The rich progress bar with the running losses (rank 0, and only when asked for)."""
-
-    def __init__(self, enabled: bool, total: int, start: int, console=None) -> None:
-        self.bar = None
-        if not enabled:
-            return
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self.bar = Progress(
-            TextColumn("[bold]train"),
-            BarColumn(bar_width=20),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[losses]}"),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=console or Console(stderr=True),
-        )
-        self.task = self.bar.add_task("steps", total=total, completed=start, losses="")
-        self.bar.start()
-
-    def update(self, step: int, losses: dict[str, float]) -> None:
-        if self.bar is not None:
-            text = " ".join(f"{_SHORT.get(k, k)} {v:.3g}" for k, v in losses.items())
-            self.bar.update(self.task, completed=step, losses=text)
-
-    def print(self, text: str) -> None:
-        if self.bar is not None:
-            self.bar.console.print(text)
-
-    def stop(self) -> None:
-        if self.bar is not None:
-            self.bar.stop()
-
-
 def train(cfg: TrainConfig, console=None, clock: Callable[[], float] = time.monotonic) -> TrainResult:
     """Run one training stage as ``cfg`` says; see the module docstring. Returns on every rank.
 
@@ -238,7 +94,7 @@ def train(cfg: TrainConfig, console=None, clock: Callable[[], float] = time.mono
     cfg.validate()
     ctx = setup_distributed(cfg.device)
     try:
-        result = _Run(cfg, ctx, console, clock).run()
+        result = Trainer(cfg, ctx, console, clock).run()
         # Leave together: a rank that tears gloo down while rank 0 still writes files aborts.
         barrier(ctx)
         return result
@@ -246,8 +102,31 @@ def train(cfg: TrainConfig, console=None, clock: Callable[[], float] = time.mono
         teardown(ctx)
 
 
-class _Run:
-    def __init__(self, cfg: TrainConfig, ctx: DistContext, console, clock: Callable[[], float] = time.monotonic) -> None:
+class Trainer:
+    """One training run of ``cfg`` in process ``ctx`` (the module docstring's order); ``run()`` does it all.
+
+    Lifecycle: ``build()`` (network, optimizer, resume / init_from), ``load_data()`` (train and val
+    sets, sampler), then ``run()``: the steps (``train_step``), validation (``evaluate``) and the
+    checkpoints. ``run()`` calls the first two itself; a benchmark or test may call them and drive
+    ``train_step`` over ``loader(...)`` batches on its own.
+
+    Hooks a subclass overrides (training/finetune.py does all of them):
+        model_config()           the ModelConfig to build (default: preset + overrides + the stage's rules)
+        init_source(path)        read and match one --init-from checkpoint -> InitSource
+        trained_components()     sub-networks the optimizer updates ("" = all; default: the stage row's)
+        set_train_mode(training) train / eval mode of the network's parts
+        validate_at_start()      whether a new run scores its starting weights before step 1
+        load_data()              self.train_set, val_set, val_count, sampler, batches_per_epoch
+        training_loss(batch)     the loss one step minimises (default: loss_of(batch, self.weights))
+        payload(metrics)         the checkpoint dict (training.checkpoint's format)
+
+    Attributes after build(): model, model_cfg, kind, weights (LossWeights), params, optimizer,
+    scaler, step, best, resumed (the last.pt dict or None), forward / ddp (the module stepped).
+    cfg: a TrainConfig, or any object with its fields (FinetuneConfig). clock: seconds for the
+    --max-minutes budget and the checkpoint interval (tests inject one).
+    """
+
+    def __init__(self, cfg: TrainConfig, ctx: DistContext, console=None, clock: Callable[[], float] = time.monotonic) -> None:
         self.clock = clock
         self.cfg = cfg
         self.ctx = ctx
@@ -268,25 +147,27 @@ class _Run:
             raise ValueError(f"{self.out} already holds a run ({LAST}); pass --resume to continue it or choose another --out")
         return None
 
-    def _model_config(self) -> ModelConfig:
-        """The network to build (a subclass may take it from a checkpoint; self.resumed is set)."""
+    def model_config(self) -> ModelConfig:
+        """Hook: the network to build (a subclass may take it from a checkpoint; self.resumed is set)."""
         return model_config_for(self.cfg)
 
-    def _set_mode(self, training: bool) -> None:
-        set_mode(self.model, self.cfg.stage, training, self._trained_components())
+    def set_train_mode(self, training: bool) -> None:
+        """Hook: train mode on the trained components only, eval mode on the rest (stages.set_mode)."""
+        set_mode(self.model, self.cfg.stage, training, self.trained_components())
 
-    def _validate_at_start(self) -> bool:
-        """Whether a new run scores its starting weights on the val items before the first step."""
+    def validate_at_start(self) -> bool:
+        """Hook: whether a new run scores its starting weights on the val items before the first step."""
         return False
 
-    def _build(self) -> None:
+    def build(self) -> None:
+        """The network (fresh, from --init-from or from last.pt), its optimizer and the step to start at."""
         cfg = self.cfg
         self.resumed = self._resume_checkpoint()
-        self.model_cfg = self._model_config()
+        self.model_cfg = self.model_config()
         self.kind = model_kind(cfg.stage)
         self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights, getattr(cfg, "preset", None))
         paths = [cfg.init_from] if isinstance(cfg.init_from, str) else list(cfg.init_from or [])
-        inits = [self._check_init_from(Path(p)) for p in paths] if self.resumed is None else []
+        inits = [self.init_source(Path(p)) for p in paths] if self.resumed is None else []
         seed_everything(cfg.seed)
         self.model = build_model(self.kind, self.model_cfg)
         self.init_report: dict[str, Any] | list[dict[str, Any]] = {}
@@ -302,14 +183,14 @@ class _Run:
             takes = choose_init_sources(inits)
             loaded = {c for take in takes for c in take}
             reports = []
-            for (path, ckpt, ok, bad), take in zip(inits, takes):
+            for source, take in zip(inits, takes):
                 if take:
-                    load_components(self.model, ckpt, take, path)
-                fresh = sorted((set(bad) | set(ok)) - loaded)
-                reports.append({"path": str(path), "stage": ckpt["stage"], "step": int(ckpt["step"]), "loaded": take, "fresh": fresh})
+                    load_components(self.model, source.ckpt, take, source.path)
+                fresh = sorted((set(source.misfits) | set(source.fits)) - loaded)
+                reports.append({"path": str(source.path), "stage": source.ckpt["stage"], "step": int(source.ckpt["step"]), "loaded": take, "fresh": fresh})
             self.init_report = reports[0] if len(reports) == 1 else reports
         self.model.to(self.device)
-        self.params = set_trainable(self.model, cfg.stage, self._trained_components())
+        self.params = set_trainable(self.model, cfg.stage, self.trained_components())
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr)
         self.scaler = torch.amp.GradScaler("cuda", enabled=self.use_amp and self.device.type == "cuda")
         self.step = 0
@@ -333,27 +214,20 @@ class _Run:
             # a zero loss weight leaves a head unused.
             self.ddp = DistributedDataParallel(self.forward, device_ids=ids, static_graph=True)
 
-    def _trained_components(self) -> tuple[str, ...]:
-        """Sub-networks the optimizer updates ("" = all): the stage's."""
+    def trained_components(self) -> tuple[str, ...]:
+        """Hook: sub-networks the optimizer updates ("" = all): the stage row's."""
         return trained_components(self.cfg.stage)
 
-    def _check_init_from(self, path: Path) -> tuple[Path, dict[str, Any], list[str], dict[str, list[str]]]:
-        ckpt = load_checkpoint(path, map_location="cpu")
-        ok, bad = matching_components(ckpt, self.kind, self.model_cfg)
-        if not ok:
-            shown = "; ".join(f"{name or 'network'}: {', '.join(d[:3])}" for name, d in bad.items())
-            raise CheckpointError(
-                path,
-                f"no sub-network of this checkpoint (preset {ckpt['config'].get('train', {}).get('preset', '?')!r}) fits "
-                f"this run (checkpoint vs wanted: {shown})",
-                "use the same --preset/--set options as the earlier stage",
-            )
-        return path, ckpt, ok, bad
+    def init_source(self, path: Path) -> InitSource:
+        """Hook: one --init-from checkpoint, read and matched against the network to build."""
+        return check_init_from(path, self.kind, self.model_cfg)
 
-    def _data(self) -> None:
+    def load_data(self) -> None:
+        """Hook: the train set, the picked val items (this rank's share), the sampler and
+        batches_per_epoch; ValueError when the train split has no full batch."""
         cfg = self.cfg
         cats = list(cfg.categories) or None
-        preload = _PRELOAD[cfg.preload]
+        preload = PRELOAD[cfg.preload]
         if cfg.completion_cache:
             self.train_set, val_set = self._cached_completion_sets()
         else:
@@ -384,7 +258,7 @@ class _Run:
         for split, per_object in (("train", cfg.cache_views), ("val", 1)):
             spec = cc.CacheSpec(
                 data=str(cfg.data_root()), split=split, grid_k=self.model_cfg.completion.grid_k, views_per_object=per_object,
-                target_points=min(_stored_points(cfg.data_root()), cc.TARGET_POINTS), points=cfg.gt_points,
+                target_points=min(stored_points(cfg.data_root()), cc.TARGET_POINTS), points=cfg.gt_points,
                 max_encoded_points=self.model_cfg.completion.max_encoded_points, input_size=self.model_cfg.depth.input_size,
                 depth_from=str(cfg.cache_depth_from),
             )
@@ -398,7 +272,8 @@ class _Run:
             sets.append(cc.CachedCompletionSamples(folder, w.confidence_target, w.confidence_sigma))
         return sets[0], sets[1]
 
-    def _loader(self, dataset, batch_sampler, epoch: int) -> DataLoader:
+    def loader(self, dataset: Dataset, batch_sampler: list[list[int]], epoch: int) -> DataLoader:
+        """A DataLoader over ``batch_sampler``'s index batches of ``dataset``, seeded by the run and the epoch."""
         cfg = self.cfg
         # A private generator: creating a loader must not consume the global RNG (resume = same stream).
         gen = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
@@ -412,7 +287,8 @@ class _Run:
 
     # --- files ----------------------------------------------------------------------------------
 
-    def _payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
+    def payload(self, metrics: dict[str, Any]) -> dict[str, Any]:
+        """Hook: the checkpoint dict of the current state (training.checkpoint's format)."""
         return {
             "model_kind": self.kind,
             "stage": self.cfg.stage,
@@ -430,7 +306,7 @@ class _Run:
 
     def _save(self, name: str, metrics: dict[str, Any]) -> None:
         if self.ctx.is_main:
-            save_checkpoint(self.out / name, self._payload(metrics))
+            save_checkpoint(self.out / name, self.payload(metrics))
             self.log.write({"event": "checkpoint", "step": self.step, "file": name})
 
     # --- evaluation -----------------------------------------------------------------------------
@@ -441,18 +317,18 @@ class _Run:
         if self.val_count == 0:
             return None
         cfg = self.cfg
-        self._set_mode(False)
+        self.set_train_mode(False)
         sums: dict[str, float] = {}
         n = 0
         if len(self.val_set):
             order = list(range(len(self.val_set)))
             batches = [order[i : i + cfg.batch_size] for i in range(0, len(order), cfg.batch_size)]
-            for batch in self._loader(self.val_set, batches, 0):
+            for batch in self.loader(self.val_set, batches, 0):
                 batch = to_device(batch, self.device)
                 with autocast(self.device, self.use_amp):
                     outputs = self.forward(batch)
                 total, parts = stage_loss(as_float32(outputs), batch, self.weights)
-                b = _batch_len(batch)
+                b = batch_len(batch)
                 for k, v in {"total": total.detach(), **parts}.items():
                     sums[k] = sums.get(k, 0.0) + float(v) * b
                 n += b
@@ -471,15 +347,15 @@ class _Run:
 
     # --- the loop -------------------------------------------------------------------------------
 
-    def _loss_of(self, batch: dict[str, Any], weights: LossWeights) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def loss_of(self, batch: dict[str, Any], weights: LossWeights) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """(total, {term: detached value}) of ``batch`` under ``weights``: the (DDP) forward, then stage_loss."""
         with autocast(self.device, self.use_amp):
             outputs = self.ddp(batch)
         return stage_loss(as_float32(outputs), batch, weights)
 
-    def _training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """The loss one training step minimises, the network in training mode."""
-        return self._loss_of(batch, self.weights)
+    def training_loss(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Hook: the loss one training step minimises, the network in training mode."""
+        return self.loss_of(batch, self.weights)
 
     def train_step(self, batch: dict[str, Any]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """One optimizer update on one batch (already on the device); returns (total, parts)."""
@@ -487,8 +363,8 @@ class _Run:
         lr = learning_rate(cfg, self.step)
         for group in self.optimizer.param_groups:
             group["lr"] = lr
-        self._set_mode(True)
-        total, parts = self._training_loss(batch)
+        self.set_train_mode(True)
+        total, parts = self.training_loss(batch)
         if not bool(torch.isfinite(total)):
             raise FloatingPointError(
                 f"non-finite loss at step {self.step}: " + ", ".join(f"{k}={float(v):.4g}" for k, v in parts.items())
@@ -504,12 +380,13 @@ class _Run:
         return total.detach(), parts
 
     def run(self) -> TrainResult:
+        """Build, load the data, train to cfg.steps (or the time budget / SIGTERM), validate, save."""
         cfg, ctx = self.cfg, self.ctx
         if ctx.is_main:
             self.out.mkdir(parents=True, exist_ok=True)
-        self._build()
-        self._data()
-        self.log = _JsonlLog(self.out / LOG, ctx.is_main)
+        self.build()
+        self.load_data()
+        self.log = JsonlLog(self.out / LOG, ctx.is_main)
         if self.resumed is not None:
             restore_rng(self.resumed["rng"])
         if ctx.is_main:
@@ -532,7 +409,7 @@ class _Run:
             "loss_weights": self.weights.to_dict(),
             "init_from": self.init_report or None,
         })
-        progress = _Progress(cfg.progress and ctx.is_main, cfg.steps, self.step, self.console)
+        progress = Progress(cfg.progress and ctx.is_main, cfg.steps, self.step, self.console)
         for report in [self.init_report] if isinstance(self.init_report, dict) and self.init_report else self.init_report or []:
             progress.print(f"init_from {report['path']}: loaded {report['loaded']}, fresh {report['fresh']}")
         stored = (self.resumed or {}).get("metrics") or {}
@@ -545,13 +422,13 @@ class _Run:
         last_save = self.clock()
         self._clock_start = self.clock()
         self._clock_before = float((self.resumed or {}).get("train_seconds", 0.0))
-        if self.resumed is None and self._validate_at_start():
+        if self.resumed is None and self.validate_at_start():
             val_metrics = self._validate(train_metrics)
         restore_sigterm = self._stop_on_sigterm()
         try:
             while self.step < cfg.steps and not self._should_stop():
                 epoch, done = divmod(self.step, self.batches_per_epoch)
-                loader = self._loader(self.train_set, epoch_batches(self.sampler, epoch, cfg.batch_size, done), epoch)
+                loader = self.loader(self.train_set, epoch_batches(self.sampler, epoch, cfg.batch_size, done), epoch)
                 t0 = time.perf_counter()
                 for batch in loader:
                     total, parts = self.train_step(to_device(batch, self.device))

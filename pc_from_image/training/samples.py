@@ -22,6 +22,10 @@ model's input size to avoid the resize altogether.
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 import torch
 from torch.utils.data import Dataset
@@ -29,6 +33,9 @@ from torch.utils.data import Dataset
 from pc_from_image.config import ModelConfig
 from pc_from_image.geometry.camera import CenterParams, Intrinsics
 from pc_from_image.geometry.crop import crop_and_resize
+
+if TYPE_CHECKING:  # an annotation only: the items need no loss code
+    from pc_from_image.losses.joint import LossWeights
 
 
 def relative_depth(depth: torch.Tensor, mask: torch.Tensor, z_c: torch.Tensor | float) -> torch.Tensor:
@@ -118,3 +125,30 @@ class TrainingSamples(Dataset):
             delta, conf = grid_targets(item["points"][None], self.grid_targets_k, self.confidence_sigma, self.confidence_rule)
             out["grid_delta"], out["grid_confidence"] = delta[0], conf[0]
         return out
+
+
+# TrainConfig.preload -> SynthDataset's preload argument.
+PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
+
+
+def labelled_samples(
+    data: str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int
+) -> TrainingSamples:
+    """One split of a `pcfi synth` data set as network inputs + the targets ``weights`` need
+    (the silhouette distance for L_p, the grid-head targets for delta / confidence)."""
+    from pc_from_image.data.dataset import SynthDataset
+
+    views = SynthDataset(data, split, categories=categories, preload=preload, n_points=gt_points)
+    return TrainingSamples(
+        views,
+        model_cfg,
+        with_silhouette_dt=bool(weights.projection),
+        grid_targets_k=model_cfg.completion.grid_k if (weights.delta or weights.confidence) else 0,
+        confidence_sigma=weights.confidence_sigma,
+        confidence_rule=weights.confidence_target,
+    )
+
+
+def stored_points(data: str | Path) -> int:
+    """GT surface samples stored per object in a `pcfi synth` data set (its manifest's gt_points)."""
+    return int(json.loads((Path(data) / "manifest.json").read_text())["gt_points"])

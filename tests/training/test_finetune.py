@@ -190,12 +190,12 @@ def test_held_out_slice_and_config_errors():
 
 def _built_run(cfg):
     from pc_from_image.training.distributed import DistContext
-    from pc_from_image.training.finetune import _FinetuneRun
+    from pc_from_image.training.finetune import FinetuneTrainer
 
-    run = _FinetuneRun(cfg, DistContext(1, 0, 0, torch.device("cpu"), owns_group=False), None)
+    run = FinetuneTrainer(cfg, DistContext(1, 0, 0, torch.device("cpu"), owns_group=False))
     run.out.mkdir(parents=True, exist_ok=True)
-    run._build()
-    run._data()
+    run.build()
+    run.load_data()
     return run
 
 
@@ -219,7 +219,7 @@ def test_self_supervised_loss_decreases_on_a_fixed_batch_end_to_end(photos, join
     before = {k: v.clone() for k, v in run.model.state_dict().items()}
 
     def loss():  # the mode the steps train in (BatchNorm on batch statistics when they are not frozen)
-        run._set_mode(True)
+        run.set_train_mode(True)
         with torch.no_grad():
             return float(stage_loss(run.forward(batch), batch, run.weights)[0])
 
@@ -328,9 +328,9 @@ def test_source_rehearsal_adds_the_supervised_loss_of_a_labelled_batch_and_resum
     assert all(sorted(e) == list(range(6)) for e in epochs) and epochs[0] != epochs[1]
     assert [run._source_indices(s) for s in range(6)] == [run._source_indices(s) for s in range(6)]
     batch = default_collate([run.train_set[i] for i in range(2)])
-    run._set_mode(True)
+    run.set_train_mode(True)
     with torch.no_grad():
-        total, parts = run._training_loss(batch)
+        total, parts = run.training_loss(batch)
         target = stage_loss(run.forward(batch), batch, run.weights)[0]
         source = run._source_items(run.step)
         supervised = stage_loss(run.forward(source), source, run.source_weights)[0]

@@ -55,7 +55,7 @@ def test_two_plus_two_steps_equal_four(runs):
 
 def test_resume_starts_at_the_saved_step_with_the_saved_optimizer(runs, tiny_data, tiny_overrides):
     from pc_from_image.training.distributed import DistContext
-    from pc_from_image.training.loop import _Run
+    from pc_from_image.training.loop import Trainer
 
     root, _, first, after_first, _ = runs
     assert after_first["step"] == first.step == 2
@@ -63,8 +63,8 @@ def test_resume_starts_at_the_saved_step_with_the_saved_optimizer(runs, tiny_dat
     # What a resumed run builds before its first step: the saved step, model and Adam state, exactly.
     cfg = TrainConfig(stage="joint", data=str(tiny_data), out=str(root / "full"), overrides=tiny_overrides,
                       batch_size=2, seed=7, lr=1e-3, steps=9, resume=True, progress=False)
-    run = _Run(cfg, DistContext(1, 0, 0, torch.device("cpu"), owns_group=False), None)
-    run._build()
+    run = Trainer(cfg, DistContext(1, 0, 0, torch.device("cpu"), owns_group=False))
+    run.build()
     saved = load_checkpoint(root / "full" / "last.pt")
     assert run.step == saved["step"] == 4
     _assert_same_tree(run.optimizer.state_dict(), saved["optimizer"], "optimizer")
@@ -90,19 +90,19 @@ def test_resume_refusals(runs, tiny_data, tiny_overrides, tmp_path):
 
 
 def test_max_minutes_stops_on_a_whole_step_and_resume_keeps_the_spent_budget(tiny_data, tiny_overrides, tmp_path, monkeypatch):
-    from pc_from_image.training.loop import _Run
+    from pc_from_image.training.loop import Trainer
 
     # An injected clock that advances one minute per optimizer step and not otherwise, so the
     # test does not depend on how fast this machine runs a step.
     now = [0.0]
-    step = _Run.train_step
+    step = Trainer.train_step
 
     def one_minute_step(self, batch):
         out = step(self, batch)
         now[0] += 60.0
         return out
 
-    monkeypatch.setattr(_Run, "train_step", one_minute_step)
+    monkeypatch.setattr(Trainer, "train_step", one_minute_step)
     clock = lambda: now[0]  # noqa: E731
     common = dict(stage="joint", data=str(tiny_data), overrides=tiny_overrides, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False)
     budget = 0.5  # minutes: spent by the first step
