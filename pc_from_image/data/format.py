@@ -14,6 +14,7 @@ import hashlib
 import io
 import json
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +22,7 @@ import numpy as np
 
 from pc_from_image.data.config import SPLITS, SplitConfig
 from pc_from_image.io.atomic import TEMP_MARKER, atomic_path
+from pc_from_image.io.errors import InputFileError
 
 FORMAT_NAME = "pcfi-synth"
 FORMAT_VERSION = 1
@@ -177,15 +179,46 @@ def write_object(path: Path, rec: ObjectRecord, compress_level: int = 1) -> int:
     return len(data)
 
 
+class ObjectFileError(InputFileError):
+    """An object file of a data set that is missing, truncated, corrupt or of another format version."""
+
+
+_FIX_MISSING = "run the same `pcfi synth` / `pcfi render` command again (it renders missing objects), or restore the file"
+_FIX_DAMAGED = "delete it and " + _FIX_MISSING
+# What numpy, zipfile and zlib raise for a missing, cut-off or overwritten archive or member.
+_DAMAGED = (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile, zlib.error)
+
+
 def read_object(path: Path) -> ObjectRecord:
-    """Load an object file written by write_object (no pickle is ever loaded)."""
+    """Load an object file written by write_object (no pickle is ever loaded).
+
+    ObjectFileError (one line: the file, the reason, the fix) when the file is missing, truncated,
+    corrupt or of another format version: training and evaluation end on it without a traceback.
+    """
     path = Path(path)
+    try:
+        return _read_object(path)
+    except ObjectFileError:
+        raise
+    except FileNotFoundError:
+        raise ObjectFileError(path, "no such object file (the data set's manifest lists it)", _FIX_MISSING) from None
+    except _DAMAGED as exc:
+        lines = str(exc).strip().splitlines()
+        name = "zlib.error" if isinstance(exc, zlib.error) else type(exc).__name__
+        detail = name + (f": {lines[0][:120]}" if lines else "")
+        if "allow_pickle" in str(exc):  # numpy's advice to unpickle does not apply: the bytes are no .npz at all
+            detail = "not an .npz archive of arrays"
+        raise ObjectFileError(path, f"not a readable object file (truncated or corrupt: {detail})", _FIX_DAMAGED) from None
+
+
+def _read_object(path: Path) -> ObjectRecord:
     with np.load(path, allow_pickle=False) as z:
         meta = json.loads(str(z["meta"][()]))
         if meta.get("format") != FORMAT_NAME or meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(
-                f"{path}: format {meta.get('format')!r} v{meta.get('format_version')} is not "
-                f"{FORMAT_NAME} v{FORMAT_VERSION}; re-render it with this version of pcfi synth"
+            raise ObjectFileError(
+                path,
+                f"format {meta.get('format')!r} v{meta.get('format_version')} is not {FORMAT_NAME} v{FORMAT_VERSION}",
+                "re-render it with this version of pcfi synth",
             )
         mask_shape = tuple(meta["mask_shape"])
         mask = np.unpackbits(z["mask_bits"], axis=-1, count=mask_shape[-1]).astype(bool)

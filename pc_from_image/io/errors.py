@@ -1,4 +1,4 @@
-"""Errors raised when an input file cannot be used: one line naming the file, the reason, the fix."""
+"""Errors raised when a file cannot be used or written: one line naming the file, the reason, the fix."""
 
 from __future__ import annotations
 
@@ -11,6 +11,20 @@ class InputFileError(ValueError):
 
     ``str(error)`` is one line: ``<path>: <reason>; <fix>``. The parts are kept as
     attributes (``path``, ``reason``, ``fix``) for callers that format their own message.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], reason: str, fix: str) -> None:
+        self.path = Path(path)
+        self.reason = _one_line(reason)
+        self.fix = _one_line(fix)
+        super().__init__(f"{self.path}: {self.reason}; {self.fix}")
+
+
+class OutputFileError(Exception):
+    """A file that could not be written (a full disk, no permission).
+
+    ``str(error)`` is one line: ``<path>: <reason>; <fix>``, with the parts kept as attributes
+    (``path``, ``reason``, ``fix``), as InputFileError's.
     """
 
     def __init__(self, path: str | os.PathLike[str], reason: str, fix: str) -> None:

@@ -15,6 +15,7 @@ rebuilding (``load_checkpoint``, ``build_model``, ``load_model``) live in ``mode
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from torch import nn
 from pc_from_image import __version__
 from pc_from_image.config import ModelConfig
 from pc_from_image.io.atomic import atomic_path
+from pc_from_image.io.errors import OutputFileError
 
 # Reading and rebuilding live in models.build (inference must not import training); these names
 # stay importable from here for the training code and its callers.
@@ -56,17 +58,42 @@ def to_cpu(obj: Any) -> Any:
     return obj
 
 
+class CheckpointWriteError(OutputFileError):
+    """A checkpoint that could not be written (full disk, no permission); the file before it is intact."""
+
+
 def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
     """Write ``payload`` (see the module docstring) to ``path`` atomically; returns the path.
 
     The format keys are filled in here. A reader never sees a half-written file: the bytes go to
-    a temporary file in the same folder, which is renamed over ``path`` once complete.
+    a temporary file in the same folder, which is renamed over ``path`` once complete. A failed
+    write (a full disk) raises CheckpointWriteError naming ``path``; the temporary file is gone and
+    the checkpoint that was at ``path`` is unchanged, so the run resumes from it.
     """
     path = Path(path)
     data = {"format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__, **payload}
-    with atomic_path(path) as tmp:
-        torch.save(data, tmp)
+    try:
+        with atomic_path(path) as tmp:
+            torch.save(data, tmp)
+    except OSError as exc:
+        raise CheckpointWriteError(path, f"could not write the checkpoint ({_os_reason(exc)})", _write_fix(path, exc.errno)) from None
+    except RuntimeError as exc:
+        # torch's zip writer reports a failed write (ENOSPC included) as a RuntimeError without the errno.
+        if "PytorchStreamWriter" not in str(exc) and "file write failed" not in str(exc):
+            raise
+        raise CheckpointWriteError(path, "could not write the checkpoint (file write failed: is the disk full?)", _write_fix(path, None)) from None
     return path
+
+
+def _os_reason(exc: OSError) -> str:
+    return exc.strerror or (os.strerror(exc.errno) if exc.errno else str(exc)) or type(exc).__name__
+
+
+def _write_fix(path: Path, code: int | None) -> str:
+    kept = f"{path.name} there before is unchanged" if path.exists() else f"no {path.name} was written"
+    if code in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return f"make {path.parent} writable or write elsewhere; {kept}"
+    return f"free space on the disk of {path.parent} (or write elsewhere), then run again (a training run: with --resume); {kept}"
 
 
 def config_differences(a: Any, b: Any, prefix: str = "") -> list[str]:

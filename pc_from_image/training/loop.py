@@ -36,7 +36,7 @@ from pc_from_image.io.atomic import atomic_write_text
 from pc_from_image.losses.joint import LossWeights
 
 # Re-exported: callers (evaluation, experiments/, tests) import these from here.
-from pc_from_image.training.batches import batch_len, epoch_batches, evenly_spaced, to_device  # noqa: F401
+from pc_from_image.training.batches import DataLoadError, batch_len, epoch_batches, evenly_spaced, to_device, worker_error_line  # noqa: F401
 from pc_from_image.training.checkpoint import (
     CheckpointError,
     build_model,
@@ -410,6 +410,20 @@ class Trainer:
             "init_from": self.init_report or None,
         })
         progress = Progress(cfg.progress and ctx.is_main, cfg.steps, self.step, self.console)
+        try:
+            return self._train(progress)
+        except Exception as exc:
+            # A DataLoader worker's exception comes back with the worker's traceback in its text.
+            line = worker_error_line(exc)
+            if line is None:
+                raise
+            raise DataLoadError(line) from None
+        finally:
+            progress.stop()  # also on an error: the live display must not outlive the run
+
+    def _train(self, progress: Progress) -> TrainResult:
+        """The steps, validations and checkpoints of run(), after the set-up."""
+        cfg, ctx = self.cfg, self.ctx
         for report in [self.init_report] if isinstance(self.init_report, dict) and self.init_report else self.init_report or []:
             progress.print(f"init_from {report['path']}: loaded {report['loaded']}, fresh {report['fresh']}")
         stored = (self.resumed or {}).get("metrics") or {}

@@ -7,6 +7,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pc_from_image.io.errors import OutputFileError
+
 LAST = "last.pt"  # the latest state: periodic, at the end, on SIGTERM; --resume continues it
 BEST = "best.pt"  # the step with the lowest validation score
 LOG = "log.jsonl"  # one JSON record per event (start, train, val, checkpoint, end)
@@ -25,5 +27,10 @@ class JsonlLog:
         if not self.enabled:
             return
         line = json.dumps({"time": round(time.time(), 3), **record}, sort_keys=True) + "\n"
-        with open(self.path, "a", encoding="utf-8") as f:
-            f.write(line)
+        try:
+            with open(self.path, "a", encoding="utf-8") as f:
+                f.write(line)
+        except OSError as exc:
+            # A full disk fails here first (the log grows every few steps); the file names it.
+            reason = exc.strerror or type(exc).__name__
+            raise OutputFileError(self.path, f"could not append to the run log ({reason})", "free space on its disk, then run again with --resume") from None
