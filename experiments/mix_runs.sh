@@ -1,0 +1,56 @@
+#!/bin/bash
+# The training runs behind docs/results.md section 8 (issue 15, session 6), in the order they ran, on a
+# 2-core CPU shared with other jobs (helpers' tests), one torch thread per run.
+set -e
+cd "$(dirname "$0")/.."
+P=.venv/bin/pcfi
+M=data_out/mix50   # pcfi meshes mix --synth data_out/synth13 --real data_out/real-meshes --real-share 0.5 --out data_out/mix50
+export OMP_NUM_THREADS=1
+
+# Depth on the mixed set, from session 5's depth run (runs/depth-q25, 56 000 synth13 samples). The first
+# attempt (runs/depth-mix, lr 3e-4 cosine over 12 000 steps) was stopped at step 856 to change the plan; its
+# last.pt starts the second, with a schedule sized to the session:
+$P train --stage depth --data $M --out runs/depth-mix --preset cpu --set depth.width=0.25 --init-from runs/depth-q25/last.pt \
+  --steps 12000 --batch-size 8 --lr 3e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 150 --preload lazy --no-progress &   # killed at step 856
+$P train --stage depth --data $M --out runs/depth-mix2 --preset cpu --set depth.width=0.25 --init-from runs/depth-mix/last.pt \
+  --steps 7000 --batch-size 8 --lr 3e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 95 --preload lazy --no-progress &
+
+# Completion on partial clouds that the released depth network predicts (--cache-depth-from): 6 views of each of the
+# 1 212 train objects of the mixed set, cached on first use; started from the released completion. Stopped by SIGTERM
+# at step 581 and resumed with a schedule sized to the session (--steps 3600):
+$P train --stage completion --data $M --out runs/comp-pred-mix --preset cpu-surface --set depth.width=0.25 \
+  --init-from weights/pcfi-cpu-surface-synth13.pt --completion-cache data_out/ccache-pred-mix --cache-views 6 \
+  --cache-depth-from weights/pcfi-cpu-surface-synth13.pt --steps 3600 --batch-size 8 --lr 3e-4 --lr-schedule cosine \
+  --warmup-steps 100 --eval-every 500 --val-items 257 --checkpoint-every-s 180 --max-minutes 90 --preload lazy --no-progress  # (+ --resume)
+wait
+
+# Each network into one checkpoint (--steps 0) and validated on 200 val views of each domain, for the choice:
+O="--stage joint --preset cpu-surface --set depth.width=0.25 --steps 0 --val-items 200 --preload lazy --no-progress"
+for d in synth13 real-meshes; do
+  $P train $O --data data_out/$d --out runs/comb0-$d --init-from weights/pcfi-cpu-surface-synth13.pt              # the session-5 release
+  $P train $O --data data_out/$d --out runs/combA-$d --init-from runs/depth-mix2/best.pt --init-from runs/comp-pred-mix/best.pt
+  $P train $O --data data_out/$d --out runs/combB-$d --init-from weights/pcfi-cpu-surface-synth13.pt --init-from runs/comp-pred-mix/best.pt
+done
+# Joint fine-tune of A on the mixed set (one thread, beside the fine-tuning runs below), then validated the same way:
+$P train --stage joint --data $M --out runs/joint-mix --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/combA-synth13/last.pt --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 \
+  --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 150 --val-items 200 \
+  --max-minutes 25 --checkpoint-every-s 180 --preload lazy --no-progress
+for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/combJ-$d --init-from runs/joint-mix/best.pt; done
+$P export runs/joint-mix/best.pt --out weights/pcfi-cpu-surface-mix50.pt
+
+# Pix3D's experiment re-staged on the real-mesh domain: the session-5 release (procedural shapes only) fine-tuned on
+# the real-mesh train renders' images and masks only (no depth, no 3D), with labelled synth13 batches rehearsed
+# (section 6d's recipe), and its rehearsal-only control:
+C="--data synth:data_out/real-meshes --weights weights/pcfi-cpu-surface-synth13.pt --source synth:data_out/synth13 --train all
+   --steps 200 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 20 --val-fraction 0.02 --eval-every 200 --log-every 20 --no-progress"
+$P finetune $C --target-weight 100 --out runs/ft-real-mixed200
+$P finetune $C --target-weight 0 --out runs/ft-real-ctrl200
+
+# Test scores (390 evenly spaced test views):
+E="--split test --limit 390 --no-progress"
+$P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 $E --out eval_out/s6-synth
+$P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/real-meshes $E --out eval_out/s6-real
+$P evaluate --weights runs/ft-real-mixed200/last.pt --weights runs/ft-real-ctrl200/last.pt --data data_out/real-meshes $E --out eval_out/s6-ft
