@@ -10,6 +10,7 @@ from pathlib import Path
 import typer
 
 from pc_from_image.cli.errors import fail
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS
 
 
 def _weights(items: list[str]) -> dict:
@@ -22,7 +23,7 @@ def _weights(items: list[str]) -> dict:
 def finetune(
     data: str = typer.Option(..., "--data", metavar="folder:DIR|pix3d:ROOT|DIR", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks), or DIR / synth:DIR (a rendered data set).", show_default=False),
     mask: str = typer.Option("file", "--mask", metavar="file|auto", help="folder: each photo needs a mask file or alpha channel (file), or GrabCut guesses the missing ones as `pcfi reconstruct --mask auto` does (auto)."),
-    weights: Path = typer.Option(None, "--weights", help="Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped weights/pcfi-cpu-surface-synth13.pt; not needed with --resume).", show_default=False),
+    weights: Path = typer.Option(None, "--weights", help=f"Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped {SHIPPED_WEIGHTS.as_posix()}; not needed with --resume).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     steps: int = typer.Option(200, "--steps", help="Optimizer steps to reach (a resumed run continues up to it)."),
     batch_size: int = typer.Option(4, "--batch-size", help="Images per step per process."),

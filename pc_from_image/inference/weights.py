@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-SHIPPED_WEIGHTS = Path("weights") / "pcfi-cpu-surface-synth13.pt"
+SHIPPED_WEIGHTS = Path("weights") / "pcfi-cpu-surface-mix50.pt"
 WEIGHTS_ENV = "PCFI_WEIGHTS"
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS
 
 
 def test_weights_default_to_the_environment_then_the_shipped_file(tmp_path):
@@ -22,6 +23,6 @@ def test_help_names_the_default_terms():
     assert res.exit_code == 0
     text = "".join(res.stdout.split())  # click may wrap at a hyphen
     assert "silhouettetermsL_p+coverage" in text and "L_dandL_p" not in text
-    assert "default$PCFI_WEIGHTS,elsetheshippedweights/pcfi-cpu-surface-synth13.pt" in text
+    assert f"default$PCFI_WEIGHTS,elsetheshipped{SHIPPED_WEIGHTS.as_posix()}" in text
     assert "--maskfile|auto" in text and "asreconstruct--maskautodoes" in text.replace("`", "").replace("pcfi", "")
     assert "--datafolder:DIR|pix3d:ROOT|DIR" in text

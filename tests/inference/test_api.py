@@ -14,6 +14,7 @@ from PIL import Image
 from inference_helpers import TINY_N, TINY_S, l_shape_photo, save_pair
 from pc_from_image.geometry.camera import Intrinsics
 from pc_from_image.inference.colors import ColorRule, point_colors
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS
 from pc_from_image.io.clouds import load_colored_cloud
 from pc_from_image.preprocess.prepare import prepare
 
@@ -193,7 +194,7 @@ def test_readme_python_examples_run(tmp_path):
 
     blocks = _python_blocks((REPO / "README.md").read_text())
     assert len(blocks) >= 2  # the first lines and the Python section
-    if not (REPO / "weights" / "pcfi-cpu-surface-synth13.pt").is_file():
+    if not (REPO / SHIPPED_WEIGHTS).is_file():
         pytest.skip("the shipped weights are not in this checkout")
     (tmp_path / "examples").symlink_to(REPO / "examples")  # the examples' relative paths; outputs stay out of the repo
     env = {k: v for k, v in os.environ.items() if k != "PCFI_WEIGHTS"}
