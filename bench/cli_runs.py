@@ -3,7 +3,7 @@ cold start to files written, and a folder of photos (I/O included).
 
 Wall time is from spawning the process to its exit (bench/measure.py); peak memory is the peak
 RSS of that pcfi process (os.wait4). Inputs are examples/ (photos + masks) and the shipped
-weights/pcfi-cpu-synth13.pt; outputs go to the harness's scratch folder.
+the shipped default weights; outputs go to the harness's scratch folder.
 """
 
 from __future__ import annotations
@@ -18,9 +18,10 @@ from pathlib import Path
 from bench.machine import REPO
 from bench.measure import Measured, run_measured
 from bench.rows import make_row
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS
 
 EXAMPLES = REPO / "examples"
-WEIGHTS = REPO / "weights" / "pcfi-cpu-synth13.pt"
+WEIGHTS = REPO / SHIPPED_WEIGHTS  # what `pcfi reconstruct` uses by default
 SCOPE = "peak RSS of the pcfi process (os.wait4), largest over the runs"
 
 

@@ -19,9 +19,10 @@ from bench.machine import REPO
 from bench.measure import self_peak_rss_mb
 from bench.rows import make_row
 from bench.timing import repeat_s
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS
 
 SCOPE = "peak RSS of the bench process up to the end of this row (imports, model and inputs included)"
-SHIPPED = REPO / "weights" / "pcfi-cpu-synth13.pt"
+SHIPPED = REPO / SHIPPED_WEIGHTS  # what `pcfi reconstruct` uses by default
 
 
 def example_batch(model_cfg, batch: int):
