@@ -54,3 +54,9 @@ E="--split test --limit 390 --no-progress"
 $P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 $E --out eval_out/s6-synth
 $P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/real-meshes $E --out eval_out/s6-real
 $P evaluate --weights runs/ft-real-mixed200/last.pt --weights runs/ft-real-ctrl200/last.pt --data data_out/real-meshes $E --out eval_out/s6-ft
+
+# Left running at the end of session 6 (resume with the same command plus --resume): the joint stage, longer.
+$P train --stage joint --data $M --out runs/joint-mix-long --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/joint-mix/best.pt --steps 6000 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 \
+  --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 500 --val-items 200 \
+  --max-minutes 600 --checkpoint-every-s 180 --preload lazy --no-progress   # OMP_NUM_THREADS=2
