@@ -48,11 +48,19 @@ class DepthIntermediationNet(nn.Module):
     def forward_from_depth(self, depth: torch.Tensor, code: torch.Tensor, mask: torch.Tensor, K: torch.Tensor) -> dict[str, torch.Tensor]:
         """Everything after the depth network: depth (B, 1, S, S), centre code (B, 3), mask (B, 1, S, S),
         K (B, 4) -> the forward's dict (evaluation.perturb alters depth or K before this step)."""
-        center = center_from_code(code, K.to(depth.dtype), self.config.depth.input_size)
-        partial, valid = backproject_object(depth[:, 0], mask[:, 0] > 0.5, K, center)
+        center, partial, valid = self.partial_from_depth(depth, code, mask, K)
         out = self.complete(partial, valid)
         out.update(depth_rel=depth, center_code=code, center=center, partial=partial, partial_valid=valid)
         return out
+
+    def partial_from_depth(
+        self, depth: torch.Tensor, code: torch.Tensor, mask: torch.Tensor, K: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The depth network's outputs as a partial cloud: depth (B, 1, S, S), centre code (B, 3),
+        mask (B, 1, S, S), K (B, 4) -> (center (B, 3), partial (B, S*S, 3) object frame, valid (B, S*S) bool)."""
+        center = center_from_code(code, K.to(depth.dtype), self.config.depth.input_size)
+        partial, valid = backproject_object(depth[:, 0], mask[:, 0] > 0.5, K, center)
+        return center, partial, valid
 
     def for_inference(self) -> "DepthIntermediationNet":
         """Eval mode, every BatchNorm folded into the conv before it (models.blocks.fuse_conv_batchnorm),

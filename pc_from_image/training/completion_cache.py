@@ -93,11 +93,11 @@ def build_split(
     shapes = {"encoding": (n, k3, 3), "delta": (n, k3, 3), "points": (n, spec.points, 3)}
     mode = "r+" if done else "w+"
     arrays = {name: np.lib.format.open_memmap(folder / f"{name}.npy", mode=mode, dtype=np.float16, shape=shapes[name]) for name in _ARRAYS}
-    depth_net = _frozen_depth_net(spec) if spec.depth_from else None
+    depth_model = _frozen_pipeline(spec) if spec.depth_from else None
     for i in range(done, n, chunk):
         for j in range(i, min(i + chunk, n)):
             item = samples[int(index[j])]
-            partial, valid = _partial(item, depth_net, spec.input_size)
+            partial, valid = _partial(item, depth_model)
             enc = bps_encode(partial, spec.grid_k, valid, workers=1, max_points=spec.max_encoded_points)
             dense = item["gt_points"][None]
             delta = bps_encode(dense, spec.grid_k, None, workers=1)
@@ -118,28 +118,28 @@ def build_split(
     return folder
 
 
-def _frozen_depth_net(spec: CacheSpec) -> torch.nn.Module:
-    """The depth network of the checkpoint ``spec.depth_from``, eval mode (a CheckpointError names a bad file)."""
+def _frozen_pipeline(spec: CacheSpec) -> torch.nn.Module:
+    """The network of the checkpoint ``spec.depth_from``, eval mode (a CheckpointError names a bad file)."""
     from pc_from_image.models.build import load_model
 
     model, _ = load_model(spec.depth_from)
     size = model.config.depth.input_size
     if size != spec.input_size:
         raise ValueError(f"{spec.depth_from}: its depth network takes {size}x{size} images, this cache {spec.input_size}; use a checkpoint of the same preset")
-    return model.depth_net.eval()
+    return model
 
 
 @torch.no_grad()
-def _partial(item: dict[str, torch.Tensor], depth_net: torch.nn.Module | None, size: int) -> tuple[torch.Tensor, torch.Tensor]:
+def _partial(item: dict[str, torch.Tensor], model: torch.nn.Module | None) -> tuple[torch.Tensor, torch.Tensor]:
     """(partial (1, S*S, 3), valid (1, S*S)) of one training sample: from its ground-truth depth and
-    centre, or from what ``depth_net`` predicts for its image and mask."""
-    from pc_from_image.models.depth import center_from_code
-
+    centre, or from what ``model``'s depth network predicts for its image and mask, back-projected as
+    the pipeline does (DepthIntermediationNet.partial_from_depth)."""
     mask, K = item["mask"][None], item["K"][None]
-    if depth_net is None:
+    if model is None:
         return backproject_object(item["gt_depth_rel"][None, 0], mask[:, 0], K, item["gt_center"][None])
-    depth, code = depth_net(item["image"][None], mask.float())
-    return backproject_object(depth[:, 0], mask[:, 0], K, center_from_code(code, K, size))
+    depth, code = model.depth_net(item["image"][None], mask.float())
+    _, partial, valid = model.partial_from_depth(depth, code, mask.float(), K)
+    return partial, valid
 
 
 def _same_spec(stored: dict[str, Any] | None, spec: CacheSpec) -> bool:
