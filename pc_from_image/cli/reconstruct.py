@@ -14,6 +14,7 @@ import typer
 
 from pc_from_image.cli.errors import fail
 from pc_from_image.inference.weights import SHIPPED_WEIGHTS, WEIGHTS_ENV, default_weights  # noqa: F401 - light: os, pathlib
+from pc_from_image.io.cloud_formats import output_formats  # light: the registry, no numpy
 
 INTERRUPTED_EXIT = 130  # the shell's code for a run ended by Ctrl-C (128 + SIGINT)
 
@@ -40,7 +41,7 @@ def reconstruct(
     focal_mm: float = typer.Option(None, "--focal-mm", help="Focal length in mm (needs --sensor-mm).", show_default=False),
     sensor_mm: float = typer.Option(None, "--sensor-mm", help="Sensor width in mm along the upright photo's width.", show_default=False),
     fov: float = typer.Option(None, "--fov", help="Horizontal field of view in degrees (when EXIF has no focal length).", show_default=False),
-    formats: str = typer.Option("ply", "--format", help="Cloud formats, comma-separated: ply, obj, npz, glb."),
+    formats: str = typer.Option("ply", "--format", help=f"Cloud formats, comma-separated: {', '.join(output_formats())}."),
     frame: str = typer.Option("object", "--frame", help="'object' (view object frame) or 'camera' (the photo's camera frame, object-radius units)."),
     points: int = typer.Option(None, "--points", help="Resample the completed cloud to N points (N <= the model's).", show_default=False),
     sampling: str = typer.Option("fps", "--sampling", help="How --points picks points: 'fps' (farthest point) or 'random'."),

@@ -2,7 +2,8 @@
 
 For an output stem X (from the photo's path relative to its input root, see ``safe_stem``):
 
-    X.ply | X.obj | X.npz | X.glb  the completed cloud, coloured (one file per --format)
+    X.ply | X.obj | X.npz | X.glb  the completed cloud, coloured (one file per --format: X + the
+                                 format's suffix, io.cloud_formats.output_formats())
     X.partial.ply ...            the visible surface back-projected from the predicted depth (crop colours)
     X.depth.png                  16-bit z-depth of the S x S crop in object units (io.depth encoding)
     X.depth_full.png             the same depth at the upright photo's size, aligned with it
@@ -30,9 +31,9 @@ from pc_from_image import __version__
 from pc_from_image.geometry.crop import DEFAULT_CROP_MARGIN
 from pc_from_image.inference.resample import METHODS, resample_indices
 from pc_from_image.inference.result import Result
+from pc_from_image.io.cloud_formats import CLOUD_FORMATS, output_formats
 from pc_from_image.preprocess.prepare import Prepared
 
-CLOUD_FORMATS = ("ply", "obj", "npz", "glb")
 FRAMES = ("object", "camera")
 SIDECAR_VERSION = 1
 _ODD = re.compile(r"[^\w .,+=@()\[\]-]")  # \w is Unicode-aware: letters of any script stay
@@ -55,7 +56,7 @@ class OutputWriteError(Exception):
 class OutputOptions:
     """What to write for each photo."""
 
-    formats: tuple[str, ...] = ("ply",)  # cloud formats, any of CLOUD_FORMATS
+    formats: tuple[str, ...] = ("ply",)  # cloud formats, any of io.cloud_formats.output_formats()
     frame: str = "object"  # "object" (view object frame) or "camera" (the photo's camera frame)
     points: int | None = None  # resample the completed cloud to this many points (None = as predicted)
     sampling: str = "fps"  # "fps" (farthest point) or "random"
@@ -65,10 +66,11 @@ class OutputOptions:
     save_mask: bool = False  # also write X.mask.png: the mask used, at the upright photo's size
 
     def __post_init__(self) -> None:
-        known = ", ".join(CLOUD_FORMATS)
+        offered = output_formats()
+        known = ", ".join(offered)
         if not self.formats:
             raise ValueError(f"--format: give at least one cloud format; formats: {known}")
-        unknown = [f for f in self.formats if f not in CLOUD_FORMATS]
+        unknown = [f for f in self.formats if f not in offered]
         if unknown:
             raise ValueError(f"--format: unknown format {unknown[0]!r}; formats: {known} (comma-separated, e.g. --format ply,glb)")
         twice = sorted({f for f in self.formats if self.formats.count(f) > 1})
@@ -121,8 +123,8 @@ def output_paths(out_dir: Path, stem: PurePosixPath, formats: tuple[str, ...], s
     name = base.name
     d = base.parent
     paths: dict[str, Path | dict[str, Path]] = {
-        "cloud": {f: d / f"{name}.{f}" for f in formats},
-        "partial": {f: d / f"{name}.partial.{f}" for f in formats},
+        "cloud": {f: d / f"{name}{CLOUD_FORMATS[f].suffix}" for f in formats},
+        "partial": {f: d / f"{name}.partial{CLOUD_FORMATS[f].suffix}" for f in formats},
         "depth": d / f"{name}.depth.png",
         "depth_full": d / f"{name}.depth_full.png",
         "depth_preview": d / f"{name}.depth_preview.png",

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from pc_from_image.io import clouds
+from pc_from_image.io import cloud_formats
 from pc_from_image.io.clouds import CloudFileError, load_cloud, save_cloud
 
 
@@ -118,12 +118,12 @@ def test_failing_write_leaves_no_file_and_no_temp(tmp_path, cloud, monkeypatch):
     save_cloud(tmp_path / "keep.ply", pts[:3])
     before = (tmp_path / "keep.ply").read_bytes()
 
-    def broken_write(path, data):
-        with clouds.atomic_path(path) as tmp:
-            tmp.write_bytes(data[: len(data) // 2])
-            raise OSError("disk full")
+    def broken_write(path, data):  # the library's bytes, half written into the temporary file
+        data = data.encode("utf-8") if isinstance(data, str) else data
+        Path(path).write_bytes(data[: len(data) // 2])
+        raise OSError("disk full")
 
-    monkeypatch.setattr(clouds, "atomic_write_bytes", broken_write)
+    monkeypatch.setattr(cloud_formats, "write_bytes", broken_write)
     for name in ["new.obj", "new.glb"]:
         with pytest.raises(OSError, match="disk full"):
             save_cloud(tmp_path / name, pts)
