@@ -91,6 +91,8 @@ def _os_reason(exc: OSError) -> str:
 
 def _write_fix(path: Path, code: int | None) -> str:
     kept = f"{path.name} there before is unchanged" if path.exists() else f"no {path.name} was written"
+    if code == errno.ENOENT and not path.parent.is_dir():
+        return f"create the folder {path.parent} first (or write elsewhere); {kept}"
     if code in (errno.EACCES, errno.EPERM, errno.EROFS):
         return f"make {path.parent} writable or write elsewhere; {kept}"
     return f"free space on the disk of {path.parent} (or write elsewhere), then run again (a training run: with --resume); {kept}"

@@ -123,3 +123,25 @@ def test_a_full_disk_when_appending_to_the_log_names_the_log(data, tiny_override
     monkeypatch.setattr(run_folder, "open", full, raising=False)
     line = _one_error_line(_train(data, tmp_path / "run", tiny_overrides, 1))
     assert line == f"error: {tmp_path / 'run' / 'log.jsonl'}: could not append to the run log (No space left on device); free space on its disk, then run again with --resume"
+
+
+def test_export_on_a_full_disk_is_one_line_and_leaves_no_file(data, tiny_overrides, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    assert _train(data, run, tiny_overrides, 1).exit_code == 0
+    out = tmp_path / "release"
+    out.mkdir()
+    kept = out / "w.pt"
+    assert CliRunner().invoke(app, ["export", str(run / "last.pt"), "--out", str(kept)]).exit_code == 0
+    before = kept.read_bytes()
+    for name in ("w.pt", "new.pt"):
+        _disk_full_on(name, monkeypatch)
+        res = CliRunner().invoke(app, ["export", str(run / "last.pt"), "--out", str(out / name)], catch_exceptions=False)
+        line = _one_error_line(res)
+        assert line.startswith(f"error: {out / name}: could not write the checkpoint (No space left on device); free space on the disk of {out}")
+        assert line.endswith("w.pt there before is unchanged" if name == "w.pt" else "no new.pt was written")
+        monkeypatch.undo()
+    assert sorted(p.name for p in out.iterdir()) == ["w.pt"], "no new.pt, no temporary file"
+    assert kept.read_bytes() == before and load_checkpoint(kept)["release"]["dtype"] == "float16"
+    missing = tmp_path / "no-such-folder" / "w.pt"
+    line = _one_error_line(CliRunner().invoke(app, ["export", str(run / "last.pt"), "--out", str(missing)]))
+    assert line == f"error: {missing}: could not write the checkpoint (No such file or directory); create the folder {missing.parent} first (or write elsewhere); no w.pt was written"
