@@ -25,13 +25,14 @@ if __package__ in (None, ""):
 
 def read_curve(run: Path, metric: str) -> list[tuple[int, float]]:
     """[(samples seen, val metric)] of one run folder, in step order."""
+    from pc_from_image.training.run_folder import read_log
+
     cfg = json.loads((run / "config.json").read_text())
     train = cfg.get("train", cfg)
     batch = int(train["batch_size"])
     points = []
     world = 1
-    for line in (run / "log.jsonl").read_text().splitlines():
-        rec = json.loads(line)
+    for rec in read_log(run / "log.jsonl"):  # a partial last line (a run killed mid-write) skipped
         if rec.get("event") in ("start", "resume"):
             world = int(rec.get("world_size", 1))
         if rec.get("event") == "val" and metric in rec.get("metrics", {}):

@@ -7,6 +7,7 @@ import errno
 import json
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
@@ -125,6 +126,10 @@ def test_a_full_disk_when_appending_to_the_log_names_the_log(data, tiny_override
     assert line == f"error: {tmp_path / 'run' / 'log.jsonl'}: could not append to the run log (No space left on device); free space on its disk, then run again with --resume"
 
 
+def _hidden(folder) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
 def test_export_on_a_full_disk_is_one_line_and_leaves_no_file(data, tiny_overrides, tmp_path, monkeypatch):
     run = tmp_path / "run"
     assert _train(data, run, tiny_overrides, 1).exit_code == 0
@@ -145,3 +150,45 @@ def test_export_on_a_full_disk_is_one_line_and_leaves_no_file(data, tiny_overrid
     missing = tmp_path / "no-such-folder" / "w.pt"
     line = _one_error_line(CliRunner().invoke(app, ["export", str(run / "last.pt"), "--out", str(missing)]))
     assert line == f"error: {missing}: could not write the checkpoint (No such file or directory); create the folder {missing.parent} first (or write elsewhere); no w.pt was written"
+
+
+def test_a_full_disk_when_writing_config_json_names_the_run_folder(data, tiny_overrides, tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    real = Path.write_bytes
+
+    def write_bytes(self, data):
+        if not self.name.startswith(".config.json."):
+            return real(self, data)
+        real(self, data[:10])
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+
+    monkeypatch.setattr(Path, "write_bytes", write_bytes)
+    line = _one_error_line(_train(data, run, tiny_overrides, 1))
+    assert line == (f"error: {run / 'config.json'}: could not write the run's config (No space left on device); "
+                    f"free space on the disk of the run folder {run} (or use another --out), then run again")
+    assert not (run / "config.json").exists() and _hidden(run) == []
+
+
+def test_a_full_disk_mid_log_record_leaves_complete_lines_and_the_run_resumes(data, tiny_overrides, tmp_path, monkeypatch):
+    """ENOSPC after half a record's bytes: one line naming log.jsonl, the half line cut off again,
+    and --resume appends to a log that still parses line by line."""
+    run = tmp_path / "run"
+    assert _train(data, run, tiny_overrides, 2).exit_code == 0
+    log = run / "log.jsonl"
+    n_before = len(log.read_text().splitlines())
+    real_write = os.write
+
+    def write(fd, chunk):
+        if os.fstat(fd).st_ino != log.stat().st_ino:
+            return real_write(fd, chunk)
+        real_write(fd, bytes(chunk[: len(chunk) // 2]))
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(run_folder.os, "write", write)
+    line = _one_error_line(_train(data, run, tiny_overrides, 4, "--resume"))
+    assert line == f"error: {log}: could not append to the run log (No space left on device); free space on its disk, then run again with --resume"
+    assert log.read_bytes().endswith(b"\n") and len(log.read_text().splitlines()) == n_before
+    monkeypatch.undo()
+    assert _train(data, run, tiny_overrides, 4, "--resume").exit_code == 0
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    assert records[-1]["event"] == "end" and load_checkpoint(run / "last.pt")["step"] == 4
