@@ -45,12 +45,10 @@ Data sources (``FinetuneConfig.data``, the --data grammar of data.sources):
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -59,15 +57,14 @@ from torch.utils.data import Dataset, DistributedSampler, Subset, default_collat
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.data.sources import DataSpec, parse_data_spec
-from pc_from_image.devices import DEVICES
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
 from pc_from_image.losses.joint import LossWeights
 from pc_from_image.training.batches import epoch_batches, evenly_spaced, to_device
 from pc_from_image.training.checkpoint import MODELS, CheckpointError, load_checkpoint, model_config_of
-from pc_from_image.training.config import LR_SCHEDULES
 from pc_from_image.training.distributed import DistContext, barrier, setup_distributed, teardown
 from pc_from_image.training.init_from import InitSource
 from pc_from_image.training.loop import Trainer, TrainResult
+from pc_from_image.training.run_config import RunConfig
 from pc_from_image.training.run_folder import LAST
 from pc_from_image.training.samples import labelled_samples
 from pc_from_image.training.stage_table import STAGES
@@ -102,32 +99,19 @@ def held_out_indices(n_items: int, fraction: float) -> list[int]:
 
 
 @dataclass
-class FinetuneConfig:
-    """One fine-tuning run (`pcfi finetune`); the field names the loop reads are TrainConfig's."""
+class FinetuneConfig(RunConfig):
+    """One fine-tuning run (`pcfi finetune`): RunConfig (the loop's shared fields; ``data`` as data_spec()
+    reads it, ``loss_weights`` over FINETUNE_WEIGHTS: partial_to_full 0, projection 1, coverage 1) plus the fields below."""
 
-    data: str = ""  # --data: folder:DIR, pix3d:ROOT, or DIR / synth:DIR (a rendered data set); module docstring
+    steps: int = 200  # RunConfig.steps with fine-tuning's default (at least 1)
+    batch_size: int = 4  # RunConfig.batch_size with fine-tuning's default (images per step per process)
+    lr: float = 1e-5  # RunConfig.lr with fine-tuning's default: a tenth of training's, small steps away from the trained model
+    eval_every: int = 50  # RunConfig.eval_every with fine-tuning's default (the held-out slice, also scored at step 0)
+    log_every: int = 10  # RunConfig.log_every with fine-tuning's default
     weights: str | None = None  # checkpoint to start from: a joint- (or finetune-) stage grid model; optional with resume
-    out: str = ""  # run folder: last.pt, best.pt, log.jsonl, config.json
-    steps: int = 200  # optimizer steps to reach (a resumed run continues up to this step)
-    batch_size: int = 4  # images per step per process
-    lr: float = 1e-5  # Adam learning rate (a tenth of training's default: small steps away from the trained model)
-    lr_schedule: str = "constant"  # constant | cosine (decays to 0 at `steps`)
-    warmup_steps: int = 0  # linear learning-rate warm-up from 0 over this many steps
-    grad_clip: float = 0.0  # clip the global gradient norm to this value; 0 = off
-    seed: int = 0  # seeds torch, numpy, python and the data order
-    loss_weights: dict[str, float] = field(default_factory=dict)  # overrides of FINETUNE_WEIGHTS: partial_to_full 0, projection 1, coverage 1
     freeze_bn: bool = True  # BatchNorm keeps the checkpoint's running statistics (eval mode); its scale / shift still train
     train: str = "completion"  # what adapts: completion (default) | decoder (depth decoder + head; the encoder and so the centre stay) | depth | all
     val_fraction: float = 0.1  # evenly spaced held-out slice of the images that picks best.pt; 0 = no best.pt
-    eval_every: int = 50  # score the held-out slice every this many steps (and at step 0 and the end); 0 = start and end
-    log_every: int = 10  # write a training record to log.jsonl every this many steps
-    checkpoint_every_s: float = 300.0  # wall-clock seconds between periodic last.pt writes
-    max_minutes: float = 0.0  # stop early once this many minutes of training wall clock are spent (summed over resumes); 0 = off
-    num_workers: int = 0  # DataLoader worker processes (0 = load in the training process)
-    device: str = "auto"  # auto (cuda when present) | cpu | cuda
-    amp: bool = False  # mixed precision: fp16 + GradScaler on cuda, bf16 autocast on cpu
-    resume: bool = False  # continue OUT/last.pt at its step with its optimizer and RNG state
-    progress: bool = True  # show the rich progress bar (rank 0 only)
     focal_px: float | None = None  # folder: focal length in pixels of every upright photo (as `pcfi reconstruct --focal-px`)
     focal_mm: float | None = None  # folder: focal length in mm, with sensor_mm
     sensor_mm: float | None = None  # folder: sensor extent along the upright photo's width, mm
@@ -142,13 +126,8 @@ class FinetuneConfig:
     # terms are ~200x smaller than the joint loss (docs/finetune.md); without a source Adam makes the scale moot.
     target_weight: float = 100.0
 
-    @property
-    def stage(self) -> str:
-        return STAGE
-
-    @property
-    def init_from(self) -> str | None:
-        return self.weights
+    MIN_STEPS: ClassVar[int] = 1
+    CONFIG_NAME: ClassVar[str] = "finetune"
 
     def focal(self) -> FocalOptions:
         return FocalOptions(self.focal_px, self.focal_mm, self.sensor_mm, self.fov_deg)
@@ -157,6 +136,11 @@ class FinetuneConfig:
         """``data`` parsed (data.sources); ValueError naming the forms fine-tuning takes."""
         return parse_data_spec(self.data, DATA_KINDS)
 
+    def check_loss_weight_names(self) -> None:
+        unknown = sorted(set(self.loss_weights) - set(WEIGHT_NAMES))
+        if unknown:
+            raise ValueError(f"loss_weights: {unknown} need ground truth; fine-tuning has {', '.join(WEIGHT_NAMES)} only")
+
     def validate(self) -> "FinetuneConfig":
         """Check every field; returns self. Raises ValueError with the offending field and value."""
         spec = self.data_spec()
@@ -164,38 +148,15 @@ class FinetuneConfig:
             raise ValueError(f"mask must be one of {MASK_MODES}, got {self.mask!r}")
         if self.mask == "auto" and spec.kind != "folder":
             raise ValueError(f"mask 'auto' is for folder:DIR photos; {spec.kind} data carries its own masks (drop --mask auto)")
-        if not self.out:
-            raise ValueError("out: a run folder is required")
+        self.validate_run()
         if not self.weights and not self.resume:
             raise ValueError("weights: a checkpoint to start from is required (a joint-stage model of `pcfi train`)")
-        for name in ("steps", "batch_size", "log_every", "pix3d_train_count"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("eval_every", "num_workers", "warmup_steps"):
-            if int(getattr(self, name)) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if not self.lr > 0:
-            raise ValueError(f"lr must be > 0, got {self.lr}")
-        if self.grad_clip < 0:
-            raise ValueError(f"grad_clip must be >= 0, got {self.grad_clip}")
-        if not self.checkpoint_every_s > 0:
-            raise ValueError(f"checkpoint_every_s must be > 0, got {self.checkpoint_every_s}")
-        if self.max_minutes < 0:
-            raise ValueError(f"max_minutes must be >= 0 (0 = no time limit), got {self.max_minutes}")
+        if int(self.pix3d_train_count) < 1:
+            raise ValueError(f"pix3d_train_count must be >= 1, got {self.pix3d_train_count}")
         if not (math.isfinite(self.val_fraction) and 0 <= self.val_fraction < 1):
             raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
         if self.train not in TRAIN_CHOICES:
             raise ValueError(f"train must be one of {tuple(TRAIN_CHOICES)}, got {self.train!r}")
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ValueError(f"lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
-        if self.device not in DEVICES:
-            raise ValueError(f"device must be one of {DEVICES}, got {self.device!r}")
-        unknown = sorted(set(self.loss_weights) - set(WEIGHT_NAMES))
-        if unknown:
-            raise ValueError(f"loss_weights: {unknown} need ground truth; fine-tuning has {', '.join(WEIGHT_NAMES)} only")
-        for name, value in self.loss_weights.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
-                raise ValueError(f"loss_weights.{name} must be a number >= 0, got {value!r}")
         if not any(self.loss_weights.get(n, d) for n, d in FINETUNE_WEIGHTS.items()):
             raise ValueError(f"loss_weights: {', '.join(WEIGHT_NAMES)} are all 0; nothing to minimise")
         for name in ("source_weight", "target_weight"):
@@ -212,18 +173,13 @@ class FinetuneConfig:
         return self
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain dict (with "stage": "finetune") for JSON and weights_only checkpoints."""
-        return json.loads(json.dumps({"stage": STAGE, **dataclasses.asdict(self)}))
+        """Plain dict (with "stage": "finetune", as checkpoints have always stored it) for JSON and weights_only checkpoints."""
+        return {"stage": STAGE, **super().to_dict()}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "FinetuneConfig":
-        """Inverse of to_dict; unknown keys are an error."""
-        d = {k: v for k, v in d.items() if k != "stage"}
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(d) - names)
-        if unknown:
-            raise ValueError(f"unknown finetune config keys {unknown}; known: {sorted(names)}")
-        return cls(**d)
+        """Inverse of to_dict ("stage" is dropped); unknown keys are an error."""
+        return super().from_dict({k: v for k, v in d.items() if k != "stage"})
 
 
 def check_source(ckpt: dict[str, Any], path: Path) -> None:
@@ -366,6 +322,7 @@ class FinetuneTrainer(Trainer):
     """training.loop.Trainer with the network from ``weights`` and the unlabeled data (module docstring)."""
 
     cfg: FinetuneConfig
+    STAGE = STAGE
 
     def model_config(self) -> ModelConfig:
         if self.resumed is not None:
@@ -388,10 +345,14 @@ class FinetuneTrainer(Trainer):
             self.origin.update(source_supervision(ckpt, model_cfg))
         return model_cfg
 
-    def init_source(self, path: Path) -> InitSource:
-        # The network was built from this very checkpoint's config: every sub-network fits.
+    def init_sources(self) -> list[InitSource]:
+        # ``weights``, read by model_config(): the network was built from its config, so every sub-network fits.
         start_path, ckpt = self._start
-        return InitSource(start_path, ckpt, list(MODELS["pipeline"].components), {})
+        return [InitSource(start_path, ckpt, list(MODELS["pipeline"].components), {})]
+
+    def loss_weights(self) -> LossWeights:
+        # FINETUNE_WEIGHTS with cfg.loss_weights over them (no preset settings: the network is the checkpoint's).
+        return stage_weights(STAGE, self.model_cfg, self.cfg.loss_weights)
 
     def trained_components(self) -> tuple[str, ...]:
         return TRAIN_CHOICES[self.cfg.train]

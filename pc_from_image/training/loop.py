@@ -18,6 +18,7 @@ resumed equal N + M steps in one go.
 
 from __future__ import annotations
 
+import json
 import signal
 import threading
 import time
@@ -31,6 +32,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset, DistributedSampler, Subset
 
 from pc_from_image.config import ModelConfig
+from pc_from_image.io.atomic import atomic_write_text
 from pc_from_image.losses.joint import LossWeights
 
 # Re-exported: callers (evaluation, experiments/, tests) import these from here.
@@ -51,7 +53,8 @@ from pc_from_image.training.init_from import InitSource, check_init_from, choose
 from pc_from_image.training.precision import as_float32, autocast
 from pc_from_image.training.progress import Progress
 from pc_from_image.training.rng import capture_rng, restore_rng, seed_everything
-from pc_from_image.training.run_folder import BEST, CONFIG, LAST, LOG, JsonlLog, write_config  # noqa: F401  (LOG: the run folder's names, importable from here)
+from pc_from_image.training.run_config import RunConfig
+from pc_from_image.training.run_folder import BEST, CONFIG, LAST, LOG, JsonlLog  # noqa: F401  (LOG: the run folder's names, importable from here)
 from pc_from_image.training.samples import PRELOAD, labelled_samples, stored_points  # noqa: F401  (labelled_samples: finetune imports it from here)
 from pc_from_image.training.schedule import learning_rate
 from pc_from_image.training.stages import (
@@ -110,7 +113,10 @@ class Trainer:
 
     Hooks a subclass overrides (training/finetune.py does all of them):
         model_config()           the ModelConfig to build (default: preset + overrides + the stage's rules)
-        init_source(path)        read and match one --init-from checkpoint -> InitSource
+        init_sources()           the checkpoints a new run starts from, read and matched -> [InitSource]
+                                 (default: every --init-from path, init_from.check_init_from)
+        loss_weights()           the LossWeights the run minimises (default: the stage row's, the preset's
+                                 settings and cfg.loss_weights)
         trained_components()     sub-networks the optimizer updates ("" = all; default: the stage row's)
         set_train_mode(training) train / eval mode of the network's parts
         validate_at_start()      whether a new run scores its starting weights before step 1
@@ -118,15 +124,24 @@ class Trainer:
         training_loss(batch)     the loss one step minimises (default: loss_of(batch, self.weights))
         payload(metrics)         the checkpoint dict (training.checkpoint's format)
 
+    ``stage`` (from __init__ on) is the row of training/stage_table.py the run trains: the class's
+    STAGE when it sets one (FinetuneTrainer: "finetune"), else cfg.stage (TrainConfig). Everything
+    else the loop reads from cfg is a training.run_config.RunConfig field; the default hooks read
+    TrainConfig's own fields (preset, init_from, categories, ...), so a subclass for another config
+    overrides those hooks.
+
     Attributes after build(): model, model_cfg, kind, weights (LossWeights), params, optimizer,
     scaler, step, best, resumed (the last.pt dict or None), forward / ddp (the module stepped).
-    cfg: a TrainConfig, or any object with its fields (FinetuneConfig). clock: seconds for the
-    --max-minutes budget and the checkpoint interval (tests inject one).
+    cfg: a TrainConfig, or another RunConfig with the hooks that read it (FinetuneConfig). clock:
+    seconds for the --max-minutes budget and the checkpoint interval (tests inject one).
     """
 
-    def __init__(self, cfg: TrainConfig, ctx: DistContext, console=None, clock: Callable[[], float] = time.monotonic) -> None:
+    STAGE: str | None = None  # the stage this class always trains; None = cfg.stage
+
+    def __init__(self, cfg: RunConfig, ctx: DistContext, console=None, clock: Callable[[], float] = time.monotonic) -> None:
         self.clock = clock
         self.cfg = cfg
+        self.stage: str = self.STAGE or cfg.stage
         self.ctx = ctx
         self.console = console
         self.out = Path(cfg.out)
@@ -151,7 +166,7 @@ class Trainer:
 
     def set_train_mode(self, training: bool) -> None:
         """Hook: train mode on the trained components only, eval mode on the rest (stages.set_mode)."""
-        set_mode(self.model, self.cfg.stage, training, self.trained_components())
+        set_mode(self.model, self.stage, training, self.trained_components())
 
     def validate_at_start(self) -> bool:
         """Hook: whether a new run scores its starting weights on the val items before the first step."""
@@ -162,18 +177,17 @@ class Trainer:
         cfg = self.cfg
         self.resumed = self._resume_checkpoint()
         self.model_cfg = self.model_config()
-        self.kind = model_kind(cfg.stage)
-        self.weights: LossWeights = stage_weights(cfg.stage, self.model_cfg, cfg.loss_weights, getattr(cfg, "preset", None))
-        paths = [cfg.init_from] if isinstance(cfg.init_from, str) else list(cfg.init_from or [])
-        inits = [self.init_source(Path(p)) for p in paths] if self.resumed is None else []
+        self.kind = model_kind(self.stage)
+        self.weights: LossWeights = self.loss_weights()
+        inits = self.init_sources() if self.resumed is None else []
         seed_everything(cfg.seed)
         self.model = build_model(self.kind, self.model_cfg)
         self.init_report: dict[str, Any] | list[dict[str, Any]] = {}
         if self.resumed is not None:
             path = self.out / LAST
-            if self.resumed["stage"] != cfg.stage or self.resumed["model_kind"] != self.kind:
+            if self.resumed["stage"] != self.stage or self.resumed["model_kind"] != self.kind:
                 raise CheckpointError(
-                    path, f"the run in this folder is stage {self.resumed['stage']!r}, not {cfg.stage!r}", f"resume with --stage {self.resumed['stage']}"
+                    path, f"the run in this folder is stage {self.resumed['stage']!r}, not {self.stage!r}", f"resume with --stage {self.resumed['stage']}"
                 )
             check_model_config(self.resumed, self.model_cfg, path, "this run")
             load_state(self.model, self.resumed["model"], path)
@@ -188,7 +202,7 @@ class Trainer:
                 reports.append({"path": str(source.path), "stage": source.ckpt["stage"], "step": int(source.ckpt["step"]), "loaded": take, "fresh": fresh})
             self.init_report = reports[0] if len(reports) == 1 else reports
         self.model.to(self.device)
-        self.params = set_trainable(self.model, cfg.stage, self.trained_components())
+        self.params = set_trainable(self.model, self.stage, self.trained_components())
         self.optimizer = torch.optim.Adam(self.params, lr=cfg.lr)
         self.scaler = torch.amp.GradScaler("cuda", enabled=self.use_amp and self.device.type == "cuda")
         self.step = 0
@@ -204,7 +218,7 @@ class Trainer:
             self.step = int(self.resumed["step"])
             metrics = self.resumed.get("metrics") or {}
             self.best = dict(metrics.get("best") or self.best)
-        self.forward = StageForward(self.model, cfg.stage)
+        self.forward = StageForward(self.model, self.stage)
         self.ddp: nn.Module = self.forward
         if self.ctx.distributed:
             ids = [self.device.index] if self.device.type == "cuda" else None
@@ -214,11 +228,18 @@ class Trainer:
 
     def trained_components(self) -> tuple[str, ...]:
         """Hook: sub-networks the optimizer updates ("" = all): the stage row's."""
-        return trained_components(self.cfg.stage)
+        return trained_components(self.stage)
 
-    def init_source(self, path: Path) -> InitSource:
-        """Hook: one --init-from checkpoint, read and matched against the network to build."""
-        return check_init_from(path, self.kind, self.model_cfg)
+    def loss_weights(self) -> LossWeights:
+        """Hook: the loss weights of the run: the stage row's defaults, the preset's settings, cfg.loss_weights."""
+        return stage_weights(self.stage, self.model_cfg, self.cfg.loss_weights, self.cfg.preset)
+
+    def init_sources(self) -> list[InitSource]:
+        """Hook: the --init-from checkpoints (cfg.init_from: one path or a list), each read and matched
+        against the network to build (self.kind, self.model_cfg are set)."""
+        init_from = self.cfg.init_from
+        paths = [init_from] if isinstance(init_from, str) else list(init_from or [])
+        return [check_init_from(Path(p), self.kind, self.model_cfg) for p in paths]
 
     def load_data(self) -> None:
         """Hook: the train set, the picked val items (this rank's share), the sampler and
@@ -289,7 +310,7 @@ class Trainer:
         """Hook: the checkpoint dict of the current state (training.checkpoint's format)."""
         return {
             "model_kind": self.kind,
-            "stage": self.cfg.stage,
+            "stage": self.stage,
             "config": {"model": self.model_cfg.to_dict(), "train": self.cfg.to_dict()},
             "preprocessing": self.model_cfg.preprocessing(),
             "model": to_cpu(self.model.state_dict()),
@@ -388,12 +409,15 @@ class Trainer:
         if self.resumed is not None:
             restore_rng(self.resumed["rng"])
         if ctx.is_main:
-            write_config(self.out / CONFIG, {"train": cfg.to_dict(), "model": self.model_cfg.to_dict(), "loss_weights": self.weights.to_dict()})
+            atomic_write_text(
+                self.out / CONFIG,
+                json.dumps({"train": cfg.to_dict(), "model": self.model_cfg.to_dict(), "loss_weights": self.weights.to_dict()}, indent=1) + "\n",
+            )
         n_total = sum(p.numel() for p in self.model.parameters())
         self.log.write({
             "event": "resume" if self.resumed is not None else "start",
             "step": self.step,
-            "stage": cfg.stage,
+            "stage": self.stage,
             "world_size": ctx.world_size,
             "device": str(self.device),
             "amp": self.use_amp,
@@ -532,10 +556,10 @@ class Trainer:
         if val is None:
             self.log.write({"event": "val", "step": self.step, "skipped": "the val split is empty"})
             return None
-        score = val[score_name(self.cfg.stage)]
+        score = val[score_name(self.stage)]
         improved = self.best["score"] is None or score < self.best["score"]
         if improved:
-            self.best = {"score": score, "step": self.step, "name": score_name(self.cfg.stage)}
+            self.best = {"score": score, "step": self.step, "name": score_name(self.stage)}
         self.log.write({"event": "val", "step": self.step, "metrics": val, "score": score, "best": improved, "items": self.val_count})
         if improved:
             self._save(BEST, self._metrics(train_metrics, val))

@@ -1,5 +1,5 @@
-"""`pcfi train` and `pcfi evaluate`: every config field is one option and every option one field,
-with the same default, so the help and the config cannot drift apart (issue 14).
+"""`pcfi train`, `pcfi evaluate` and `pcfi finetune`: every config field is one option and every option
+one field, with the same default, so the help and the config cannot drift apart (issue 14).
 
 The exceptions are listed below with their reason; a new field or option that is neither mapped
 nor listed fails the test.
@@ -16,6 +16,7 @@ import typer.main
 from pc_from_image.cli.app import app
 from pc_from_image.evaluation.config import EvalConfig
 from pc_from_image.training.config import TrainConfig
+from pc_from_image.training.finetune import FinetuneConfig
 
 # field -> option, where the option is not --field-name
 TRAIN_RENAMED = {
@@ -24,6 +25,13 @@ TRAIN_RENAMED = {
 }
 TRAIN_FIELDS_WITHOUT_OPTION: dict[str, str] = {}
 TRAIN_OPTIONS_WITHOUT_FIELD: dict[str, str] = {}
+
+FINETUNE_RENAMED = {
+    "loss_weights": "--weight",  # one NAME=VALUE per occurrence (or comma-separated), as pcfi train --weight
+    "fov_deg": "--fov",  # as `pcfi reconstruct --fov`
+}
+FINETUNE_FIELDS_WITHOUT_OPTION: dict[str, str] = {}
+FINETUNE_OPTIONS_WITHOUT_FIELD: dict[str, str] = {}
 
 EVAL_RENAMED = {
     "fscore_tau": "--tau",  # the paper's symbol for the F-score threshold
@@ -78,8 +86,9 @@ def _assert_same_defaults(pairs) -> None:
     [
         (TrainConfig, "train", TRAIN_RENAMED, TRAIN_FIELDS_WITHOUT_OPTION, TRAIN_OPTIONS_WITHOUT_FIELD),
         (EvalConfig, "evaluate", EVAL_RENAMED, EVAL_FIELDS_WITHOUT_OPTION, EVAL_OPTIONS_WITHOUT_FIELD),
+        (FinetuneConfig, "finetune", FINETUNE_RENAMED, FINETUNE_FIELDS_WITHOUT_OPTION, FINETUNE_OPTIONS_WITHOUT_FIELD),
     ],
-    ids=["train", "evaluate"],
+    ids=["train", "evaluate", "finetune"],
 )
 def test_every_field_is_one_option_with_its_default(config, command, renamed, no_option, no_field):
     _assert_same_defaults(_mapping(config, command, renamed, no_option, no_field))

@@ -32,7 +32,8 @@ def test_every_field_has_a_one_line_doc_and_a_cli_option():
     from pc_from_image.cli.train import train
     from pc_from_image.training import config as module
 
-    source = inspect.getsource(module.TrainConfig)
+    # the shared fields are declared once, in RunConfig (training/run_config.py); TrainConfig adds its own
+    source = inspect.getsource(module.TrainConfig) + inspect.getsource(module.RunConfig)
     options = set(inspect.signature(train).parameters)
     renamed = {"overrides": "overrides", "loss_weights": "weights"}
     for f in dataclasses.fields(TrainConfig):

@@ -11,7 +11,7 @@ from pc_from_image.training.config import TrainConfig
 from pc_from_image.training.distributed import DistContext
 from pc_from_image.training.loop import Trainer
 
-HOOKS = ("model_config", "init_source", "trained_components", "set_train_mode", "validate_at_start", "load_data", "training_loss", "payload")
+HOOKS = ("model_config", "init_sources", "loss_weights", "trained_components", "set_train_mode", "validate_at_start", "load_data", "training_loss", "payload")
 
 
 def test_every_hook_is_a_documented_public_method():
