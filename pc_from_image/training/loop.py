@@ -18,7 +18,6 @@ resumed equal N + M steps in one go.
 
 from __future__ import annotations
 
-import json
 import signal
 import threading
 import time
@@ -32,7 +31,6 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset, DistributedSampler, Subset
 
 from pc_from_image.config import ModelConfig
-from pc_from_image.io.atomic import atomic_write_text
 from pc_from_image.losses.joint import LossWeights
 
 # Re-exported: callers (evaluation, experiments/, tests) import these from here.
@@ -54,7 +52,7 @@ from pc_from_image.training.precision import as_float32, autocast
 from pc_from_image.training.progress import Progress
 from pc_from_image.training.rng import capture_rng, restore_rng, seed_everything
 from pc_from_image.training.run_config import RunConfig
-from pc_from_image.training.run_folder import BEST, CONFIG, LAST, LOG, JsonlLog  # noqa: F401  (LOG: the run folder's names, importable from here)
+from pc_from_image.training.run_folder import BEST, CONFIG, LAST, LOG, JsonlLog, write_config  # noqa: F401  (LOG: the run folder's names, importable from here)
 from pc_from_image.training.samples import PRELOAD, labelled_samples, stored_points  # noqa: F401  (labelled_samples: finetune imports it from here)
 from pc_from_image.training.schedule import learning_rate
 from pc_from_image.training.stages import (
@@ -409,10 +407,7 @@ class Trainer:
         if self.resumed is not None:
             restore_rng(self.resumed["rng"])
         if ctx.is_main:
-            atomic_write_text(
-                self.out / CONFIG,
-                json.dumps({"train": cfg.to_dict(), "model": self.model_cfg.to_dict(), "loss_weights": self.weights.to_dict()}, indent=1) + "\n",
-            )
+            write_config(self.out / CONFIG, {"train": cfg.to_dict(), "model": self.model_cfg.to_dict(), "loss_weights": self.weights.to_dict()})
         n_total = sum(p.numel() for p in self.model.parameters())
         self.log.write({
             "event": "resume" if self.resumed is not None else "start",
