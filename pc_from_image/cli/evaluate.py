@@ -8,7 +8,9 @@ from pathlib import Path
 import typer
 
 from pc_from_image.cli.errors import fail
+from pc_from_image.data.sources import data_forms
 from pc_from_image.devices import DEVICES
+from pc_from_image.evaluation.sources import eval_data_kinds
 
 
 class Protocol(str, enum.Enum):
@@ -23,7 +25,7 @@ Device = enum.Enum("Device", {name: name for name in DEVICES}, type=str)  # wher
 
 def evaluate(
     weights: list[Path] = typer.Option(..., "--weights", help="Checkpoint from `pcfi train` (repeat for more rows).", show_default=False, metavar="FILE"),
-    data: str = typer.Option(..., "--data", help="Rendered data set: DIR or synth:DIR (from `pcfi synth` / `pcfi render`); or pix3d:ROOT (Pix3D chairs).", show_default=False, metavar="DIR|synth:DIR|pix3d:ROOT"),
+    data: str = typer.Option(..., "--data", help="Rendered data set: DIR or synth:DIR (from `pcfi synth` / `pcfi render`); or pix3d:ROOT (Pix3D chairs).", show_default=False, metavar=data_forms(eval_data_kinds(), described=False)),
     split: str = typer.Option("test", "--split", help="train | val | test (Pix3D: train | test).", metavar="SPLIT"),
     protocol: Protocol = typer.Option(Protocol.object, "--protocol", help="'object' (GT bounding sphere -> unit sphere) or 'pix3d' (each cloud bbox-centred, longest side 1)."),
     limit: int = typer.Option(0, "--limit", help="Evaluate N evenly spaced views of the split (deterministic); 0 = all.", metavar="N"),

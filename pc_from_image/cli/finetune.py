@@ -10,7 +10,13 @@ from pathlib import Path
 import typer
 
 from pc_from_image.cli.errors import fail
+from pc_from_image.data.sources import PHOTOS, RENDERED, data_forms, kinds_providing
 from pc_from_image.inference.weights import SHIPPED_WEIGHTS
+
+# The --data / --source forms: the data.sources kinds that provide what fine-tuning reads (training.finetune's
+# FINETUNE_DATA and SOURCE_DATA; named again here because that module imports torch, tests/data/test_data_sources.py checks both agree).
+_DATA_FORMS = data_forms(kinds_providing(PHOTOS), described=False)
+_SOURCE_FORMS = data_forms(kinds_providing(RENDERED), described=False)
 
 
 def _weights(items: list[str]) -> dict:
@@ -21,7 +27,7 @@ def _weights(items: list[str]) -> dict:
 
 
 def finetune(
-    data: str = typer.Option(..., "--data", metavar="folder:DIR|pix3d:ROOT|DIR", help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks), or DIR / synth:DIR (a rendered data set).", show_default=False),
+    data: str = typer.Option(..., "--data", metavar=_DATA_FORMS, help="folder:DIR (photos + masks), pix3d:ROOT (its train photos + masks), or DIR / synth:DIR (a rendered data set).", show_default=False),
     mask: str = typer.Option("file", "--mask", metavar="file|auto", help="folder: each photo needs a mask file or alpha channel (file), or GrabCut guesses the missing ones as `pcfi reconstruct --mask auto` does (auto)."),
     weights: Path = typer.Option(None, "--weights", help=f"Joint-stage checkpoint to start from (default $PCFI_WEIGHTS, else the shipped {SHIPPED_WEIGHTS.as_posix()}; not needed with --resume).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
@@ -51,7 +57,7 @@ def finetune(
     fov: float = typer.Option(None, "--fov", help="folder: horizontal field of view in degrees (when EXIF has no focal length).", show_default=False),
     pix3d_category: str = typer.Option("chair", "--pix3d-category", help="pix3d: category whose train records are used."),
     pix3d_train_count: int = typer.Option(3000, "--pix3d-train-count", help="pix3d: the first N records of the category are train."),
-    source: str = typer.Option("", "--source", metavar="DIR|synth:DIR", help="Labelled source-domain set (what W was trained on): its supervised loss is added every step; default off."),
+    source: str = typer.Option("", "--source", metavar=_SOURCE_FORMS, help="Labelled source-domain set (what W was trained on): its supervised loss is added every step; default off."),
     source_weight: float = typer.Option(1.0, "--source-weight", help="Multiplier of the source batch's supervised loss."),
     source_batch_size: int = typer.Option(0, "--source-batch-size", help="Source views per step; 0 = --batch-size."),
     target_weight: float = typer.Option(100.0, "--target-weight", help="Multiplier of the self-supervised loss (it is ~200x smaller than the source loss); 0 with --source = rehearsal alone (the control)."),

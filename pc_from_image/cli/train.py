@@ -13,12 +13,14 @@ import typer
 
 from pc_from_image.cli.errors import fail
 from pc_from_image.config import PRESETS
+from pc_from_image.data.sources import data_forms, kinds_providing
+from pc_from_image.training.config import TRAIN_DATA
 from pc_from_image.training.stage_table import TRAIN_STAGES
 
 
 def train(
     stage: str = typer.Option("joint", "--stage", help=" | ".join(TRAIN_STAGES) + "."),
-    data: str = typer.Option(..., "--data", metavar="DIR|synth:DIR", help="Rendered data set folder (from `pcfi synth` / `pcfi render`).", show_default=False),
+    data: str = typer.Option(..., "--data", metavar=data_forms(kinds_providing(TRAIN_DATA), described=False), help="Rendered data set folder (from `pcfi synth` / `pcfi render`).", show_default=False),
     out: Path = typer.Option(..., "--out", help="Run folder: last.pt, best.pt, log.jsonl, config.json.", show_default=False),
     preset: str = typer.Option("cpu", "--preset", help="Model preset: " + ", ".join(sorted(PRESETS)) + "."),
     overrides: list[str] = typer.Option(None, "--set", help="Model-config override KEY=VALUE, e.g. depth.width=0.25 (repeatable)."),

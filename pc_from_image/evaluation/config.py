@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from pc_from_image.data.sources import parse_data_spec
 from pc_from_image.devices import DEVICES
-from pc_from_image.evaluation.sources import EVAL_DATA_KINDS
+from pc_from_image.evaluation.sources import eval_data_kinds
 
 DEPTH_SOURCES = ("predicted", "gt", "gt-center", "gt-depth")
 
@@ -22,7 +22,7 @@ class EvalConfig:
     """One evaluation: which checkpoints, on which data, measured how."""
 
     weights: tuple[str, ...] = ()  # checkpoint files (pcfi train), one table row each, in this order
-    data: str = ""  # --data: "DIR" / "synth:DIR" (a rendered data set) or "pix3d:ROOT" (Pix3D chair subset); data.sources grammar
+    data: str = ""  # --data: "DIR" / "synth:DIR" (a rendered data set) or "pix3d:ROOT" (Pix3D chair subset): the data.sources kinds that provide ground_truth
     split: str = "test"  # split to evaluate: train | val | test (Pix3D: train | test)
     protocol: str = "object"  # normalisation protocol of the metrics (metrics.normalize): object | pix3d | none
     limit: int = 0  # evaluate this many evenly spaced views of the split; 0 = all
@@ -44,7 +44,7 @@ class EvalConfig:
         """Check every field; returns self. ValueError names the field and the value."""
         if not self.weights:
             raise ValueError("weights: give at least one checkpoint (--weights FILE)")
-        parse_data_spec(self.data, EVAL_DATA_KINDS)
+        parse_data_spec(self.data, eval_data_kinds())
         from pc_from_image.metrics.normalize import PROTOCOLS  # the metrics package imports torch
 
         if self.protocol not in PROTOCOLS:

@@ -34,7 +34,7 @@ from pc_from_image.data.sources import parse_data_spec
 from pc_from_image.evaluation.aggregate import aggregate
 from pc_from_image.evaluation.config import EvalConfig
 from pc_from_image.evaluation.per_view import ALL_KEYS, DEPTH_KEYS, POINT_KEYS, depth_errors, point_metrics
-from pc_from_image.evaluation.sources import EVAL_DATA_KINDS, ViewSource, open_source
+from pc_from_image.evaluation.sources import ViewSource, eval_data_kinds, open_source
 from pc_from_image.training.stage_table import STAGES
 
 # What each eval forward (training.stages.FORWARDS) produces: the metric keys a checkpoint is scored on.
@@ -131,7 +131,7 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
     from pc_from_image.training.checkpoint import load_model
 
     dev = resolve_device(cfg.device)
-    spec = parse_data_spec(cfg.data, EVAL_DATA_KINDS)
+    spec = parse_data_spec(cfg.data, eval_data_kinds())
     proto = get_protocol(cfg.protocol)
     # Every checkpoint is opened before any work, so a bad file fails in a second, not an hour in.
     models = [load_model(w, dev) for w in cfg.weights]
@@ -142,13 +142,15 @@ def run_evaluation(cfg: EvalConfig, progress: bool = False, console: Any = None)
                     f"{path}: depth noise, focal errors and GT depth need a depth-intermediation checkpoint that completes clouds, "
                     f"not a {ckpt['stage']} one; evaluate it without --depth-noise-psnr / --focal-scale / --depth-source"
                 )
-    sources: dict[int, ViewSource] = {}
+    sources: list[ViewSource] = []
 
     def source_for(input_size: int) -> ViewSource:
-        key = input_size if spec.kind == "pix3d" else 0  # Pix3D photos are cropped at the model's size
-        if key not in sources:
-            sources[key] = open_source(spec, cfg.split, input_size, cfg.gt_points, cfg.categories, cfg.pix3d_train_count)
-        return sources[key]
+        # One opened source serves every model it fits: any size (synth), or the size its photos were cropped at (Pix3D).
+        for src in sources:
+            if src.input_size in (None, input_size):
+                return src
+        sources.append(open_source(spec, cfg.split, input_size, cfg))
+        return sources[-1]
 
     first = source_for(models[0][0].config.depth.input_size)
     indices = evenly_spaced(len(first.views), cfg.limit)

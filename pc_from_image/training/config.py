@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-from pc_from_image.data.sources import DataSpec, parse_data_spec
+from pc_from_image.data.sources import RENDERED, DataSpec, kinds_providing, parse_data_spec
 from pc_from_image.overrides import parse_assignments, with_overrides  # noqa: F401  (parse_assignments: the CLI imports it from here)
 from pc_from_image.training.run_config import LR_SCHEDULES, RunConfig  # noqa: F401  (LR_SCHEDULES: importable from here as before)
 from pc_from_image.training.stage_table import STAGES as STAGE_TABLE
@@ -25,7 +25,7 @@ from pc_from_image.training.stage_table import TRAIN_STAGES
 
 STAGES = TRAIN_STAGES  # the --stage choices: the rows of training/stage_table.py that `pcfi train` runs
 PRELOADS = ("memory", "memmap", "lazy")
-TRAIN_DATA_KINDS = ("synth",)  # training needs the rendered sets' depth and GT points
+TRAIN_DATA = RENDERED  # what training reads from --data: rendered views with depth and GT points (data.sources)
 
 
 @dataclass
@@ -48,8 +48,8 @@ class TrainConfig(RunConfig):
     CONFIG_NAME: ClassVar[str] = "train"
 
     def data_spec(self) -> DataSpec:
-        """``data`` parsed (data.sources); ValueError naming the accepted forms."""
-        return parse_data_spec(self.data, TRAIN_DATA_KINDS)
+        """``data`` parsed (data.sources): a kind whose entry provides rendered views; ValueError naming the accepted forms."""
+        return parse_data_spec(self.data, kinds_providing(TRAIN_DATA))
 
     def data_root(self) -> Path:
         """The data set folder ``data`` names; ValueError naming the accepted forms (data.sources)."""

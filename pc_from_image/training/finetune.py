@@ -28,7 +28,8 @@ supervised joint loss of one source batch, with the loss weights the start was t
 ``target_weight`` x the self-supervised loss. It stops the forgetting of the source domain; with
 target_weight 0 it is the control (rehearsal alone). docs/results.md section 6c measures both.
 
-Data sources (``FinetuneConfig.data``, the --data grammar of data.sources):
+Data sources (``FinetuneConfig.data``, the --data grammar of data.sources): every kind whose registry
+entry provides ``photos``; its opener makes the items (data/openers.py for the built-in ones):
     folder:DIR   photos + masks, paired as data.adapters.folder documents, each one made into the
                  network input by preprocess.prepare, i.e. exactly what `pcfi reconstruct` feeds
                  the network (EXIF orientation, io.images mask rules, focal length from the
@@ -50,13 +51,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 from torch import nn
 from torch.utils.data import Dataset, DistributedSampler, Subset, default_collate
 
 from pc_from_image.config import ModelConfig
-from pc_from_image.data.sources import DataSpec, parse_data_spec
+from pc_from_image.data.sources import PHOTOS, RENDERED, DataSpec, kinds_providing, parse_data_spec
 from pc_from_image.inference.prepare import FocalOptions, Preprocessing
 from pc_from_image.losses.joint import LossWeights
 from pc_from_image.training.batches import epoch_batches, evenly_spaced, to_device
@@ -71,8 +71,8 @@ from pc_from_image.training.stage_table import STAGES
 from pc_from_image.training.stages import FINETUNE_WEIGHTS, set_mode, stage_weights
 
 STAGE = "finetune"
-DATA_KINDS = ("folder", "pix3d", "synth")  # the --data kinds fine-tuning takes (data.sources)
-SOURCE_KINDS = ("synth",)  # --source: labelled, so a rendered data set
+FINETUNE_DATA = PHOTOS  # what fine-tuning reads from --data: photo, mask and K only (the data.sources kinds that provide it)
+SOURCE_DATA = RENDERED  # what --source is read as: labelled rendered views, as `pcfi train --data`
 MASK_MODES = ("file", "auto")  # FinetuneConfig.mask: a folder photo's mask file / alpha only, or GrabCut where it has neither
 SOURCE_STAGES = ("joint", "finetune")  # checkpoints a fine-tuning run may start from
 WEIGHT_NAMES = tuple(FINETUNE_WEIGHTS)  # L_d, L_p (the paper's eqs. 2, 3) and silhouette coverage (ours)
@@ -134,7 +134,11 @@ class FinetuneConfig(RunConfig):
 
     def data_spec(self) -> DataSpec:
         """``data`` parsed (data.sources); ValueError naming the forms fine-tuning takes."""
-        return parse_data_spec(self.data, DATA_KINDS)
+        return parse_data_spec(self.data, kinds_providing(FINETUNE_DATA))
+
+    def source_spec(self) -> DataSpec:
+        """``source`` parsed (data.sources): a kind that provides rendered views, as `pcfi train --data` takes."""
+        return parse_data_spec(self.source, kinds_providing(SOURCE_DATA), option="--source")
 
     def check_loss_weight_names(self) -> None:
         unknown = sorted(set(self.loss_weights) - set(WEIGHT_NAMES))
@@ -166,7 +170,7 @@ class FinetuneConfig(RunConfig):
         if self.source_batch_size < 0:
             raise ValueError(f"source_batch_size must be >= 0 (0 = batch_size), got {self.source_batch_size}")
         if self.source:
-            parse_data_spec(self.source, SOURCE_KINDS, option="--source")
+            self.source_spec()
         if not (self.target_weight or (self.source and self.source_weight)):
             raise ValueError("target_weight is 0 and there is no source loss; nothing to minimise")
         self.focal().validate()
@@ -205,92 +209,29 @@ def check_source(ckpt: dict[str, Any], path: Path) -> None:
         )
 
 
-def _normalise(image01: torch.Tensor, pre: Preprocessing) -> torch.Tensor:
-    mean = torch.tensor(pre.mean, dtype=torch.float32).reshape(3, 1, 1)
-    std = torch.tensor(pre.std, dtype=torch.float32).reshape(3, 1, 1)
-    return (image01 - mean) / std
-
-
 class UnlabeledViews(Dataset):
     """The unlabeled images of a data source as network inputs, for the refinement losses.
 
-    kind, path: FinetuneConfig.data_spec()'s; pre: the checkpoint's preprocessing (S, mean / std, margin);
-    cfg: the folder focal options and the Pix3D split. Item: image (3, S, S) float32 normalised,
-    mask (1, S, S) bool, K (4,) float32 [fx, fy, cx, cy] of the S x S crop, silhouette_dt (S, S)
-    float32 (losses.refinement.silhouette_distance of the mask), index (int64). Nothing else:
-    no depth, no points (ITEM_KEYS).
+    kind, path: FinetuneConfig.data_spec()'s, a kind whose data.sources entry provides photos (its
+    opener makes the items); pre: the checkpoint's preprocessing (S, mean / std, margin); cfg: the
+    options the opener reads (the folder focal options and mask rule, the Pix3D split). Item: image
+    (3, S, S) float32 normalised, mask (1, S, S) bool, K (4,) float32 [fx, fy, cx, cy] of the S x S
+    crop, silhouette_dt (S, S) float32 (losses.refinement.silhouette_distance of the mask), index
+    (int64). Nothing else: no depth, no points (ITEM_KEYS).
     """
 
     def __init__(self, kind: str, path: Path, pre: Preprocessing, cfg: FinetuneConfig) -> None:
-        if kind not in DATA_KINDS:
-            raise ValueError(f"kind must be one of {DATA_KINDS}, got {kind!r}")
+        kinds = kinds_providing(FINETUNE_DATA)
+        if kind not in kinds:
+            raise ValueError(f"kind must be one of {kinds}, got {kind!r}")
         self.kind = kind
         self.pre = pre
-        if kind == "folder":
-            from pc_from_image.data.adapters.folder import FolderConfig, FolderDataset
-
-            folder = FolderConfig(
-                preprocessing=pre,
-                missing_mask="auto" if cfg.mask == "auto" else "error",
-                focal_px=cfg.focal_px,
-                focal_mm=cfg.focal_mm,
-                sensor_mm=cfg.sensor_mm,
-                fov_deg=cfg.fov_deg,
-            )
-            self.source: Dataset = FolderDataset(path, folder)
-        elif kind == "pix3d":
-            from pc_from_image.data.adapters.pix3d import Pix3DConfig, Pix3DDataset
-            from pc_from_image.data.adapters.view_crop import CropConfig
-
-            # missing_model="keep": the models are neither needed nor opened (load_view reads photo + mask).
-            self.crop = CropConfig(size=pre.input_size, margin=pre.margin)
-            p3d = Pix3DConfig(train_count=cfg.pix3d_train_count, crop=self.crop, missing_model="keep", render_depth=False)
-            self.source = Pix3DDataset(path, "train", cfg.pix3d_category, p3d)
-        else:
-            from pc_from_image.data.dataset import SynthDataset
-            from pc_from_image.data.format import MANIFEST_NAME
-
-            if Path(path).is_dir() and not (Path(path) / MANIFEST_NAME).is_file():
-                # A bare DIR is a rendered set; a folder of photos needs its prefix.
-                raise FileNotFoundError(f"{path}: no {MANIFEST_NAME}, so not a rendered data set; for photos + masks give --data folder:{path}")
-            self.source = SynthDataset(path, "train", preload=False, n_points=1)
+        self.source: Dataset = DataSpec(kind, Path(path)).open(FINETUNE_DATA, pre, cfg)
         if len(self.source) == 0:
             raise ValueError(f"{kind}:{path} holds no training images")
 
     def __len__(self) -> int:
         return len(self.source)
-
-    def _view(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(normalised image (3, S, S), mask (1, S, S) bool, K (4,) float32) of item i."""
-        if self.kind == "folder":
-            item = self.source[i]
-            return item["image"], item["mask"], item["K"]
-        if self.kind == "pix3d":
-            from pc_from_image.data.adapters.view_crop import crop_to_mask, view_tensors
-
-            rec, rgb, mask, K = self.source.load_view(i)
-            if not mask.any():
-                raise ValueError(f"{self.source.root / rec['mask']}: mask is empty")
-            t = view_tensors(crop_to_mask(rgb, mask, K, self.crop))
-            return _normalise(t["image"], self.pre), t["mask"], t["K"]
-        return self._synth_view(i)
-
-    def _synth_view(self, i: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        from pc_from_image.geometry.camera import Intrinsics
-        from pc_from_image.geometry.crop import crop_and_resize
-
-        item = self.source[i]
-        image, mask, K = item["image"], item["mask"], item["K"]
-        s, size = image.shape[-1], self.pre.input_size
-        if s != size:
-            # The whole render resized to S (it is already the crop around the silhouette), K carried exactly.
-            k_old = Intrinsics(*(float(v) for v in K), s, s)
-            img, k_new = crop_and_resize(image.permute(1, 2, 0).numpy(), k_old, (0, 0, s), size)
-            msk, _ = crop_and_resize(mask[0].numpy(), k_old, (0, 0, s), size, "nearest")
-            image = torch.from_numpy(np.ascontiguousarray(img, dtype=np.float32)).permute(2, 0, 1)
-            mask = torch.from_numpy(np.ascontiguousarray(msk, dtype=bool))[None]
-            K = torch.from_numpy(k_new.as_vector().astype(np.float32))
-        return _normalise(image, self.pre), mask, K
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         from pc_from_image.losses.refinement import silhouette_distance
@@ -298,7 +239,8 @@ class UnlabeledViews(Dataset):
         if not -len(self) <= index < len(self):
             raise IndexError(f"index {index} out of range for {len(self)} items")
         i = int(index) % len(self)
-        image, mask, K = self._view(i)
+        item = self.source[i]
+        image, mask, K = item["image"], item["mask"], item["K"]
         return {
             "image": image.contiguous(),
             "mask": mask,
@@ -396,8 +338,7 @@ class FinetuneTrainer(Trainer):
         if "source_loss_weights" not in self.origin:
             raise ValueError(f"source: the run in {self.out} was started without a source set; resume it without --source")
         self.source_weights = LossWeights.from_dict(self.origin["source_loss_weights"])
-        path = parse_data_spec(cfg.source, SOURCE_KINDS, option="--source").root
-        self.source_set = labelled_samples(path, "train", self.model_cfg, self.source_weights, None, True, int(self.origin["source_gt_points"]))
+        self.source_set = labelled_samples(cfg.source_spec(), "train", self.model_cfg, self.source_weights, None, True, int(self.origin["source_gt_points"]))
         self.source_sampler = DistributedSampler(self.source_set, num_replicas=1, rank=0, shuffle=True, seed=cfg.seed + 1, drop_last=True)
         self.source_batch = cfg.source_batch_size or cfg.batch_size
         self.source_batches_per_epoch = len(self.source_sampler) // self.source_batch

@@ -31,6 +31,7 @@ import torch
 from torch.utils.data import Dataset
 
 from pc_from_image.config import ModelConfig
+from pc_from_image.data.sources import RENDERED, DataSpec, bare_kind
 from pc_from_image.geometry.camera import CenterParams, Intrinsics
 from pc_from_image.geometry.crop import crop_and_resize
 
@@ -132,13 +133,13 @@ PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 
 
 def labelled_samples(
-    data: str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int
+    data: DataSpec | str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int
 ) -> TrainingSamples:
-    """One split of a `pcfi synth` data set as network inputs + the targets ``weights`` need
-    (the silhouette distance for L_p, the grid-head targets for delta / confidence)."""
-    from pc_from_image.data.dataset import SynthDataset
-
-    views = SynthDataset(data, split, categories=categories, preload=preload, n_points=gt_points)
+    """One split of a labelled data set (its kind's ``rendered`` opener, data.sources; a bare path is a
+    `pcfi synth` set) as network inputs + the targets ``weights`` need (the silhouette distance for
+    L_p, the grid-head targets for delta / confidence)."""
+    spec = data if isinstance(data, DataSpec) else DataSpec(bare_kind(), Path(data))
+    views = spec.open(RENDERED, split, categories=categories, preload=preload, n_points=gt_points)
     return TrainingSamples(
         views,
         model_cfg,

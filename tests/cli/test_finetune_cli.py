@@ -25,4 +25,4 @@ def test_help_names_the_default_terms():
     assert "silhouettetermsL_p+coverage" in text and "L_dandL_p" not in text
     assert f"default$PCFI_WEIGHTS,elsetheshipped{SHIPPED_WEIGHTS.as_posix()}" in text
     assert "--maskfile|auto" in text and "asreconstruct--maskautodoes" in text.replace("`", "").replace("pcfi", "")
-    assert "--datafolder:DIR|pix3d:ROOT|DIR" in text
+    assert "--dataDIR|synth:DIR|pix3d:ROOT|folder:DIR" in text  # the kinds whose data.sources entry provides photos

@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
-from pc_from_image.data.sources import DATA_KINDS, DataSpec, data_forms, parse_data_spec
+from pc_from_image.data.sources import DataSpec, data_forms, data_kinds, parse_data_spec
 from pc_from_image.evaluation.config import EvalConfig
 from pc_from_image.training.config import TrainConfig
 from pc_from_image.training.finetune import FinetuneConfig
@@ -28,7 +28,7 @@ def test_each_form(text, kind, root):
 
 
 def test_empty_unknown_prefix_and_missing_folder_name_the_forms():
-    every = data_forms(DATA_KINDS)
+    every = data_forms(data_kinds())
     assert every == ("DIR or synth:DIR (a data set folder of `pcfi synth` / `pcfi render`), "
                      "pix3d:ROOT (the Pix3D folder holding pix3d.json) or folder:DIR (a folder of photos + masks)")
     for empty in ("", "  "):
