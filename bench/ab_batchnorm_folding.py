@@ -18,13 +18,14 @@ sys.path.insert(0, str(REPO))
 import torch  # noqa: E402
 
 from bench.forward import example_batch  # noqa: E402
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS  # noqa: E402
 from pc_from_image.metrics.chamfer import chamfer_distance  # noqa: E402
 from pc_from_image.training.checkpoint import load_model  # noqa: E402
 
 
 def main() -> None:
     torch.set_num_threads(int(sys.argv[1]) if len(sys.argv) > 1 else 1)
-    plain, _ = load_model(REPO / "weights" / "pcfi-cpu-synth13.pt")
+    plain, _ = load_model(REPO / SHIPPED_WEIGHTS)
     folded = copy.deepcopy(plain).for_inference()
     plain.eval()
     plain.depth_net.to(memory_format=torch.channels_last)

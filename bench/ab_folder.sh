@@ -14,7 +14,7 @@ for r in 1 2; do
     rm -rf /tmp/pcfi-ab-out
     s=$(date +%s.%N)
     (cd /tmp && OMP_NUM_THREADS=$T PYTHONPATH=$src "$REPO/.venv/bin/python" -m pc_from_image.cli.app reconstruct /tmp/pcfi-ab-folder100 \
-       --masks /tmp/pcfi-ab-folder100/masks --out /tmp/pcfi-ab-out --weights "$REPO/weights/pcfi-cpu-synth13.pt" > /dev/null 2>&1)
+       --masks /tmp/pcfi-ab-folder100/masks --out /tmp/pcfi-ab-out --weights "$REPO/weights/pcfi-cpu-surface-mix50.pt" > /dev/null 2>&1)
     e=$(date +%s.%N)
     python3 -c "print(f'$side run $r: {100/($e-$s):.2f} img/s')"
   done

@@ -26,6 +26,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS  # noqa: E402  (no torch: the module is light)
+
 
 def _load(weights: Path):
     import torch
@@ -161,7 +163,7 @@ def to_markdown(r: dict, command: str) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--weights", type=Path, default=REPO / "weights" / "pcfi-cpu-synth13.pt")
+    ap.add_argument("--weights", type=Path, default=REPO / SHIPPED_WEIGHTS)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out-md", type=Path, default=REPO / "docs" / "profile.md")

@@ -26,13 +26,14 @@ from scipy.spatial import cKDTree
 from bench.forward import example_batch
 from bench.machine import REPO
 from pc_from_image.encoding.bps import _grid_np
+from pc_from_image.inference.weights import SHIPPED_WEIGHTS
 from pc_from_image.training.checkpoint import load_model
 
 
 def main() -> None:
     threads = int(sys.argv[1]) if len(sys.argv) > 1 else 1
     torch.set_num_threads(threads)
-    model, _ = load_model(REPO / "weights" / "pcfi-cpu-synth13.pt")
+    model, _ = load_model(REPO / SHIPPED_WEIGHTS)
     model.for_inference()
     image, mask, K, _ = example_batch(model.config, 6)
     with torch.inference_mode():

@@ -1,7 +1,7 @@
 """Relative-depth error of depth networks, split into the offset and the shape of the visible surface.
 
     .venv/bin/python experiments/depth_error.py --data data_out/synth13 --items 260 \
-        --weights weights/pcfi-cpu-synth13.pt --weights runs/depth-q25/best.pt
+        --weights weights/pcfi-cpu-surface-mix50.pt --weights runs/depth-q25/best.pt
 
 On ``--items`` evenly spaced views of the split (default val, eval mode), pooled over all masked
 pixels: MAE = mean |pred - gt| of the relative depth (radii); shape = the same after subtracting

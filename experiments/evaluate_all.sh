@@ -10,12 +10,15 @@ M="$PY experiments/methods.py --data $D --out docs/results"
 # every fine-tuning run started from; recreate it with
 #   git show 8cae621:weights/pcfi-cpu-synth13.pt > runs/interim-pcfi-cpu-synth13.pt
 I=runs/interim-pcfi-cpu-synth13.pt
+# The first release itself left the tree in session 7 (the device tool sends at most 64 MiB); it is restored here:
+F=weights/pcfi-cpu-synth13.pt
+[ -f $F ] || git show d8804b4:$F > $F
 parts=${*:-main oracle encoders refinement robustness shift shift-high rehearsal}
 for part in $parts; do
   echo "== $part $(date -u +%T)"
   case $part in
     main) $M --name main --title "Depth intermediation vs PSGN (same data)" --limit 390 \
-            --method "ours (weights/pcfi-cpu-synth13.pt)=weights/pcfi-cpu-synth13.pt" \
+            --method "ours (weights/pcfi-cpu-synth13.pt)=$F" \
             --method "ours, interim (102.7 min)=$I" \
             --method "PSGN, 106 min=weights/psgn-cpu-synth13.pt" \
             --method "PSGN, first 35 min (step 6000)=runs/cpu-psgn/step6000.pt" ;;
@@ -46,7 +49,7 @@ for part in $parts; do
               .venv/bin/pcfi evaluate --weights "${w#*=}" --data $H --split test --out "eval_out/shift-high-${w%%=*}" --no-progress > /dev/null
             done
             $PY experiments/paired.py eval_out/shift-high-before eval_out/shift-high-after --out docs/results/shift-high-paired ;;
-    rehearsal) H=data_out/shifted-high R=weights/pcfi-cpu-synth13.pt  # docs/results.md section 6c: the release, not the interim
+    rehearsal) H=data_out/shifted-high R=$F  # docs/results.md section 6c: the release, not the interim
             # Fine-tuned with labelled synth13 batches beside the target terms, or with the source batches alone (control):
             #   pcfi finetune --data synth:$H --weights $R --source synth:$D --train all --steps 600 --batch-size 8 --lr 3e-5
             #     --lr-schedule cosine --warmup-steps 20 --val-fraction 0.02 --eval-every 200 --log-every 20 --no-progress, and

@@ -1,6 +1,6 @@
 """Robustness of a checkpoint to depth noise and to a wrong focal length (paper §4.4, Fig. (a), (b)).
 
-    .venv/bin/python experiments/robustness.py --weights weights/pcfi-cpu-synth13.pt \
+    .venv/bin/python experiments/robustness.py --weights weights/pcfi-cpu-surface-mix50.pt \
         --data data_out/synth13 --limit 130 --out docs/results
 
 Evaluates the test split once per setting (evaluation/perturb.py): Gaussian noise on the predicted
