@@ -60,3 +60,17 @@ $P train --stage joint --data $M --out runs/joint-mix-long --preset cpu-surface 
   --init-from runs/joint-mix/best.pt --steps 6000 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 \
   --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 500 --val-items 200 \
   --max-minutes 600 --checkpoint-every-s 180 --preload lazy --no-progress   # OMP_NUM_THREADS=2
+
+# ---- Session 7 (docs/results.md section 9) ----
+# The joint run above, resumed with --resume; stopped by SIGTERM at step 1232 and resumed with its schedule cut to
+# --steps 2700 (the cosine recomputed from there), so that it decays within the session:
+$P train --stage joint --data $M --out runs/joint-mix-long --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/joint-mix/best.pt --steps 2700 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 \
+  --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 500 --val-items 200 \
+  --max-minutes 600 --checkpoint-every-s 180 --preload lazy --no-progress --resume &
+# PSGN on the same mixed data, from the procedural-only PSGN (weights/psgn-cpu-synth13.pt, 106 min), beside it;
+# first with --steps 7000, stopped by SIGTERM at step 2118 and resumed with --steps 4700 for the same reason:
+$P train --stage psgn --data $M --out runs/psgn-mix50 --preset cpu --init-from weights/psgn-cpu-synth13.pt \
+  --steps 4700 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
+  --max-minutes 150 --checkpoint-every-s 180 --preload lazy --no-progress --resume &
+wait
