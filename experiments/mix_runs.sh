@@ -74,3 +74,9 @@ $P train --stage psgn --data $M --out runs/psgn-mix50 --preset cpu --init-from w
   --steps 4700 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
   --max-minutes 150 --checkpoint-every-s 180 --preload lazy --no-progress --resume &
 wait
+# Left running at the end of session 7 (one thread, niced; resume with the same command plus --resume): the depth
+# network of the session-7 release, longer on mix50, for the next joint stage.
+$P train --stage depth --data $M --out runs/depth-mix3 --preset cpu-surface --set depth.width=0.25 \
+  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 20000 --batch-size 8 --lr 2e-4 --lr-schedule cosine \
+  --warmup-steps 100 --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 \
+  --checkpoint-every-s 180 --max-minutes 900 --preload lazy --no-progress
