@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
+import os
 import types
 from pathlib import Path
 
@@ -51,3 +53,18 @@ def tiny_data(tmp_path_factory) -> Path:
 def tiny_overrides() -> dict:
     """TINY_OVERRIDES (tests copy it, never modify it)."""
     return dict(TINY_OVERRIDES)
+
+
+@pytest.fixture
+def config_json_disk_full(monkeypatch):
+    """Arms a full disk for run folders' config.json: the write of its temporary file (``.config.json.*``)
+    puts down half the bytes, then fails with ENOSPC; every other Path.write_bytes is left alone."""
+    real = Path.write_bytes
+
+    def write_bytes(self, data):
+        if not self.name.startswith(".config.json."):
+            return real(self, data)
+        real(self, data[: len(data) // 2])
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+
+    monkeypatch.setattr(Path, "write_bytes", write_bytes)

@@ -7,7 +7,6 @@ import errno
 import json
 import os
 import shutil
-from pathlib import Path
 
 import pytest
 import torch
@@ -152,17 +151,8 @@ def test_export_on_a_full_disk_is_one_line_and_leaves_no_file(data, tiny_overrid
     assert line == f"error: {missing}: could not write the checkpoint (No such file or directory); create the folder {missing.parent} first (or write elsewhere); no w.pt was written"
 
 
-def test_a_full_disk_when_writing_config_json_names_the_run_folder(data, tiny_overrides, tmp_path, monkeypatch):
+def test_a_full_disk_when_writing_config_json_names_the_run_folder(data, tiny_overrides, tmp_path, config_json_disk_full):
     run = tmp_path / "run"
-    real = Path.write_bytes
-
-    def write_bytes(self, data):
-        if not self.name.startswith(".config.json."):
-            return real(self, data)
-        real(self, data[:10])
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
-
-    monkeypatch.setattr(Path, "write_bytes", write_bytes)
     line = _one_error_line(_train(data, run, tiny_overrides, 1))
     assert line == (f"error: {run / 'config.json'}: could not write the run's config (No space left on device); "
                     f"free space on the disk of the run folder {run} (or use another --out), then run again")

@@ -87,20 +87,12 @@ def test_a_whole_last_record_without_its_newline_is_kept(tmp_path):
         read_log(tmp_path / "bad.jsonl")  # only a cut-short last line is forgiven
 
 
-def test_a_failed_config_write_names_the_run_folder_and_keeps_the_old_one(tmp_path, monkeypatch):
+def test_a_failed_config_write_names_the_run_folder_and_keeps_the_old_one(tmp_path, request):
     run = tmp_path / "run"
     run.mkdir()
     write_config(run / "config.json", {"train": {"steps": 1}})
     before = (run / "config.json").read_bytes()
-    real = Path.write_bytes
-
-    def write_bytes(self, data):
-        if not self.name.startswith(".config.json."):
-            return real(self, data)
-        real(self, data[:5])
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
-
-    monkeypatch.setattr(Path, "write_bytes", write_bytes)
+    request.getfixturevalue("config_json_disk_full")  # armed only now: the first write above must succeed
     with pytest.raises(OutputFileError) as info:
         write_config(run / "config.json", {"train": {"steps": 2}})
     msg = str(info.value)
