@@ -43,6 +43,7 @@ class DepthNetConfig:
     head_channels: tuple[int, ...] = (64, 64, 64)  # hidden 1x1 convs before the final 1-channel depth conv
     center_hidden: int = 256  # hidden width of the centre-head MLP (not scaled by width)
     encoder: str = "vgg"  # image encoder: a name in models/encoders.py ENCODERS ("vgg": the VGG-16 above; a checkpoint without the key reads as "vgg")
+    flip_test: bool = False  # in eval mode, average the prediction of the image and of its mirror image (2x the depth cost; no weight changes)
 
     def validate(self) -> None:
         # Whether the name is registered is checked where the encoder is built (models.encoders):

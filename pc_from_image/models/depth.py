@@ -90,6 +90,24 @@ class DepthNet(nn.Module):
         return w.dim() == 4 and w.is_contiguous(memory_format=torch.channels_last) and not w.is_contiguous()
 
     def forward(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.cfg.flip_test and not self.training:
+            return self.flip_averaged(image, mask)
+        return self.single(image, mask)
+
+    def flip_averaged(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean of the outputs for the image and for its left-right mirror, mapped back.
+
+        Mirroring the crop mirrors the visible surface, so the mirror's depth map is flipped back and
+        its horizontal centre offset du negated; (dv, s) are unchanged. Both passes run as one batch.
+        image (B, 3, S, S), mask (B, 1, S, S) -> (depth_rel (B, 1, S, S), code (B, 3)).
+        """
+        b = image.shape[0]
+        depth, code = self.single(torch.cat([image, image.flip(-1)]), torch.cat([mask, mask.flip(-1)]))
+        mirror_code = code[b:] * code.new_tensor([-1.0, 1.0, 1.0])
+        return 0.5 * (depth[:b] + depth[b:].flip(-1)), 0.5 * (code[:b] + mirror_code)
+
+    def single(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One pass: image (B, 3, S, S), mask (B, 1, S, S) -> (depth_rel (B, 1, S, S), code (B, 3))."""
         s = self.cfg.input_size
         if image.dim() != 4 or image.shape[1:] != (3, s, s):
             raise ValueError(f"image must be (B, 3, {s}, {s}), got {tuple(image.shape)}")

@@ -114,3 +114,55 @@ def test_pretrained_path_is_loaded(tmp_path):
     torch.save(state, path)
     net = DepthNet(DepthNetConfig(input_size=32, norm="none", mask_channel=False, pretrained=str(path)))
     assert torch.equal(net.encoder.convs()[0].weight, state["features.0.weight"])
+
+
+def _flip_net(tiny, flip: bool) -> DepthNet:
+    torch.manual_seed(0)
+    return DepthNet(dataclasses.replace(tiny.depth, flip_test=flip)).eval()
+
+
+def _asymmetric_input():
+    g = torch.Generator().manual_seed(1)
+    img = torch.randn(2, 3, 32, 32, generator=g)
+    mask = torch.zeros(2, 1, 32, 32)
+    mask[:, :, 6:26, 3:21] = 1  # off-centre, so the mirror image is a different input
+    return img, mask
+
+
+def test_flip_test_is_the_mean_of_both_passes_mapped_back(tiny):
+    img, mask = _asymmetric_input()
+    plain, flip = _flip_net(tiny, False), _flip_net(tiny, True)
+    flip.load_state_dict(plain.state_dict())
+    with torch.no_grad():
+        d0, c0 = plain(img, mask)
+        dm, cm = plain(img.flip(-1), mask.flip(-1))
+        d, c = flip(img, mask)
+    torch.testing.assert_close(d, 0.5 * (d0 + dm.flip(-1)))
+    torch.testing.assert_close(c[:, 0], 0.5 * (c0[:, 0] - cm[:, 0]))  # du is mirrored
+    torch.testing.assert_close(c[:, 1:], 0.5 * (c0[:, 1:] + cm[:, 1:]))
+    assert not torch.allclose(d, d0)  # the two passes differ on this input, so the test can see a wrong map-back
+
+
+def test_flip_test_output_is_mirror_equivariant(tiny):
+    # Mirroring the input mirrors the averaged depth and the centre's u about the crop's middle:
+    # u_c(mirrored) = S - u_c, which a sign error in du or a missing flip-back would break.
+    img, mask = _asymmetric_input()
+    net = _flip_net(tiny, True)
+    K = torch.tensor([[40.0, 40.0, 16.0, 16.0]]).repeat(2, 1)
+    with torch.no_grad():
+        d, c = net(img, mask)
+        dm, cm = net(img.flip(-1), mask.flip(-1))
+    torch.testing.assert_close(dm.flip(-1), d, rtol=1e-5, atol=1e-6)
+    u, um = center_from_code(c, K, 32), center_from_code(cm, K, 32)
+    torch.testing.assert_close(um[:, 0], 32 - u[:, 0], rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(um[:, 1:], u[:, 1:], rtol=1e-5, atol=1e-6)
+
+
+def test_flip_test_leaves_training_passes_alone(tiny):
+    img, mask = _asymmetric_input()
+    plain, flip = _flip_net(tiny, False).train(), _flip_net(tiny, True).train()
+    flip.load_state_dict(plain.state_dict())
+    d0, c0 = plain(img, mask)
+    d, c = flip(img, mask)
+    torch.testing.assert_close(d, d0)
+    torch.testing.assert_close(c, c0)

@@ -53,3 +53,21 @@ def test_export_cli(tiny_data, tiny_overrides, tmp_path):
     assert "wrote" in res.output and (tmp_path / "w.pt").is_file()
     bad = CliRunner().invoke(app, ["export", str(tmp_path / "missing.pt"), "--out", str(tmp_path / "x.pt")])
     assert bad.exit_code == 2 and "missing.pt" in bad.output and not (tmp_path / "x.pt").exists()
+
+
+def test_export_set_changes_a_setting_that_shapes_no_weight(tiny_data, tiny_overrides, tmp_path):
+    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+    res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.flip_test=true"])
+    assert res.exit_code == 0, res.output
+    model, ckpt = load_model(tmp_path / "w.pt")
+    assert model.config.depth.flip_test is True and ckpt["release"]["settings"] == {"depth.flip_test": True}
+    assert load_checkpoint(src)["config"]["model"]["depth"]["flip_test"] is False  # the source is untouched
+
+
+def test_export_set_refuses_a_setting_that_changes_the_weights(tiny_data, tiny_overrides, tmp_path):
+    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+    res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.width=0.5"])
+    assert res.exit_code == 2 and not (tmp_path / "w.pt").exists()
+    assert "depth.width" in res.output and "shape" in res.output
+    typo = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.flip=true"])
+    assert typo.exit_code == 2 and "flip_test" in typo.output
