@@ -19,6 +19,7 @@ IMAGENET_STD = (0.229, 0.224, 0.225)
 
 _NORMS = ("batch", "group", "none")
 _COMPLETION_KINDS = ("grid", "pcn")
+CENTER_POOLS = ("mean", "grid")  # how the centre head reads the pool5 map (models.depth.center_features)
 
 
 def scaled(channels: int, width: float) -> int:
@@ -42,6 +43,7 @@ class DepthNetConfig:
     decoder_channels: tuple[int, ...] = (256, 128, 64, 64, 64)  # the five 3x3 stride-2 deconvolutions
     head_channels: tuple[int, ...] = (64, 64, 64)  # hidden 1x1 convs before the final 1-channel depth conv
     center_hidden: int = 256  # hidden width of the centre-head MLP (not scaled by width)
+    center_pool: str = "mean"  # centre-head input from the pool5 map: "mean" (global average) | "grid" (the map flattened: where the parts are)
     encoder: str = "vgg"  # image encoder: a name in models/encoders.py ENCODERS ("vgg": the VGG-16 above; a checkpoint without the key reads as "vgg")
     flip_test: bool = False  # in eval mode, average the prediction of the image and of its mirror image (2x the depth cost; no weight changes)
 
@@ -67,6 +69,10 @@ class DepthNetConfig:
                 f"depth.decoder_channels needs one deconvolution per pool ({len(self.stage_sizes)}), "
                 f"got {len(self.decoder_channels)}"
             )
+        if self.center_pool not in CENTER_POOLS:
+            raise ValueError(f"depth.center_pool must be one of {CENTER_POOLS}, got {self.center_pool!r}")
+        if self.center_hidden < 1:
+            raise ValueError(f"depth.center_hidden must be >= 1, got {self.center_hidden}")
         if self.norm not in _NORMS:
             raise ValueError(f"depth.norm must be one of {_NORMS}, got {self.norm!r}")
         if len(self.mean) != 3 or len(self.std) != 3 or min(self.std) <= 0:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import pickle
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -40,30 +40,49 @@ class ModelEntry:
 
     name: str  # the checkpoint's model_kind
     build: Callable[[ModelConfig], nn.Module]  # fresh network from a model config
-    # top-level sub-network ("" = the whole network) -> the model-config sections that decide its
-    # weights: a sub-network of a checkpoint can start another run when its sections are equal
-    # (stages chain via init_from; training.checkpoint.matching_components)
+    # sub-network ("" = the whole network; nested ones dotted) -> the model-config sections that
+    # decide its weights: a sub-network of a checkpoint can start another run when its sections are
+    # equal (stages chain via init_from; training.checkpoint.matching_components). A weight belongs
+    # to the longest component its name starts with.
     components: dict[str, tuple[str, ...]]
+    # nested component -> the dotted config fields that shape only it: its parent component still
+    # fits when only these differ (a new centre head on a trained depth network)
+    owned: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def owner(self, key: str) -> str | None:
+        """The component a state-dict key belongs to (the longest matching prefix), or None."""
+        hits = [c for c in self.components if c == "" or key.startswith(c + ".")]
+        return max(hits, key=len) if hits else None
+
+    def ignored_fields(self, component: str) -> tuple[str, ...]:
+        """Fields whose differences do not stop ``component`` from fitting: those its nested components own."""
+        return tuple(f for nested, fields in self.owned.items() if nested != component and self.owner(nested) == component for f in fields)
 
 
 MODELS: dict[str, ModelEntry] = {}
 
 
-def register_model(name: str, components: dict[str, tuple[str, ...]]) -> Callable[[Callable[[ModelConfig], nn.Module]], Callable[[ModelConfig], nn.Module]]:
+def register_model(
+    name: str, components: dict[str, tuple[str, ...]], owned: dict[str, tuple[str, ...]] | None = None
+) -> Callable[[Callable[[ModelConfig], nn.Module]], Callable[[ModelConfig], nn.Module]]:
     """Decorator: register ``build(model_cfg) -> nn.Module`` as model kind ``name`` (as timm's
-    ``@register_model``); ``components`` as ModelEntry.components."""
+    ``@register_model``); ``components``, ``owned`` as ModelEntry's."""
 
     def add(build: Callable[[ModelConfig], nn.Module]) -> Callable[[ModelConfig], nn.Module]:
         if name in MODELS:
             raise ValueError(f"model kind {name!r} is already registered")
-        MODELS[name] = ModelEntry(name, build, dict(components))
+        MODELS[name] = ModelEntry(name, build, dict(components), dict(owned or {}))
         return build
 
     return add
 
 
 # The builders import their network lazily: reading a checkpoint's header needs none of them.
-@register_model("pipeline", components={"depth_net": ("depth",), "completion": ("completion_kind", "completion", "pcn")})
+@register_model(
+    "pipeline",
+    components={"depth_net": ("depth",), "depth_net.center_head": ("depth",), "completion": ("completion_kind", "completion", "pcn")},
+    owned={"depth_net.center_head": ("depth.center_pool", "depth.center_hidden")},
+)
 def _pipeline(model_cfg: ModelConfig) -> nn.Module:
     from pc_from_image.models.pipeline import DepthIntermediationNet
 

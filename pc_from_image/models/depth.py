@@ -42,6 +42,16 @@ def center_from_code(code: torch.Tensor, K: torch.Tensor, size: int) -> torch.Te
     return torch.stack([u, v, z], dim=1)
 
 
+def center_features(x: torch.Tensor, pool: str) -> torch.Tensor:
+    """The centre head's input from the pool5 map x (B, C, h, w): "mean" -> (B, C), the global average
+    (where things are in the crop is lost); "grid" -> (B, C*h*w), the map flattened."""
+    if pool == "mean":
+        return x.mean(dim=(2, 3))
+    if pool == "grid":
+        return x.flatten(1)
+    raise ValueError(f"pool must be 'mean' or 'grid', got {pool!r}")
+
+
 def code_from_center(center: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
     """Inverse of ``center_from_code``: center (B, 3), K (B, 4) -> code (B, 3)."""
     half = size / 2.0
@@ -73,8 +83,9 @@ class DepthNet(nn.Module):
         head.append(nn.Conv2d(cin, 1, 1))
         self.head = nn.Sequential(*head)
         c5 = self.encoder.out_channels
+        cells = (cfg.input_size // 2 ** len(cfg.stage_sizes)) ** 2 if cfg.center_pool == "grid" else 1
         self.center_head = nn.Sequential(
-            nn.Linear(c5, cfg.center_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.center_hidden, 3)
+            nn.Linear(c5 * cells, cfg.center_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.center_hidden, 3)
         )
         # Start near the rule's prior (crop centre, z_c = 2 fx / S); weights small but not zero so
         # that the hidden layer receives gradient from the first step.
@@ -106,20 +117,35 @@ class DepthNet(nn.Module):
         mirror_code = code[b:] * code.new_tensor([-1.0, 1.0, 1.0])
         return 0.5 * (depth[:b] + depth[b:].flip(-1)), 0.5 * (code[:b] + mirror_code)
 
-    def single(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """One pass: image (B, 3, S, S), mask (B, 1, S, S) -> (depth_rel (B, 1, S, S), code (B, 3))."""
+    def center_code(self, image: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The centre head alone (encoder + head, no decoder): image (B, 3, S, S), mask (B, 1, S, S) -> code (B, 3).
+        Flip-averaged in eval mode when ``flip_test`` is set, as ``forward``."""
+        if self.cfg.flip_test and not self.training:
+            b = image.shape[0]
+            code = self._center_code(torch.cat([image, image.flip(-1)]), torch.cat([mask, mask.flip(-1)]))
+            return 0.5 * (code[:b] + code[b:] * code.new_tensor([-1.0, 1.0, 1.0]))
+        return self._center_code(image, mask)
+
+    def _center_code(self, image: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        _, x = self.encoder(self._input(image, mask))
+        return self.center_head(center_features(x, self.cfg.center_pool))
+
+    def _input(self, image: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         s = self.cfg.input_size
         if image.dim() != 4 or image.shape[1:] != (3, s, s):
             raise ValueError(f"image must be (B, 3, {s}, {s}), got {tuple(image.shape)}")
         if mask.shape != (image.shape[0], 1, s, s):
             raise ValueError(f"mask must be (B, 1, {s}, {s}), got {tuple(mask.shape)}")
-        m = mask.to(image.dtype)
-        x = torch.cat([image, m], dim=1) if self.cfg.mask_channel else image
+        x = torch.cat([image, mask.to(image.dtype)], dim=1) if self.cfg.mask_channel else image
         if self._channels_last():
             x = x.contiguous(memory_format=torch.channels_last)
-        skips, x = self.encoder(x)
-        code = self.center_head(x.mean(dim=(2, 3)))
+        return x
+
+    def single(self, image: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One pass: image (B, 3, S, S), mask (B, 1, S, S) -> (depth_rel (B, 1, S, S), code (B, 3))."""
+        skips, x = self.encoder(self._input(image, mask))
+        code = self.center_head(center_features(x, self.cfg.center_pool))
         for deconv, skip in zip(self.decoder, skips[::-1]):
             x = torch.cat([deconv(x), skip], dim=1)
-        depth = self.head(x) * m
+        depth = self.head(x) * mask.to(x.dtype)
         return depth, code

@@ -157,9 +157,11 @@ def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig)
     stored, wanted = stored_model_dict(ckpt), model_cfg.to_dict()
     ok: list[str] = []
     bad: dict[str, list[str]] = {}
-    for name, sections in MODELS[kind].components.items():
+    entry = MODELS[kind]
+    for name, sections in entry.components.items():
         diff = [d for s in sections for d in config_differences(stored.get(s), wanted.get(s), s)]
-        diff = [d for d in diff if not d.startswith(tuple(f"{w} (" for w in WEIGHTLESS))]
+        ignored = WEIGHTLESS + entry.ignored_fields(name)
+        diff = [d for d in diff if not d.startswith(tuple(f"{w} (" for w in ignored))]
         if diff:
             bad[name] = diff
         else:
@@ -170,11 +172,10 @@ def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig)
 def load_components(model: nn.Module, ckpt: dict[str, Any], components: list[str], path: str | os.PathLike[str]) -> None:
     """Copy the weights of the named top-level sub-networks ("" = all) from a checkpoint into model."""
     own = model.state_dict()
-    state = {}
-    for key, value in ckpt["model"].items():
-        if any(c == "" or key.startswith(c + ".") for c in components):
-            state[key] = value
-    expected = [k for k in own if any(c == "" or k.startswith(c + ".") for c in components)]
+    entry = MODELS.get(ckpt["model_kind"])
+    owner = entry.owner if entry is not None else (lambda key: next((c for c in components if c == "" or key.startswith(c + ".")), None))
+    state = {key: value for key, value in ckpt["model"].items() if owner(key) in components}
+    expected = [k for k in own if owner(k) in components]
     missing = sorted(set(expected) - set(state))
     extra = sorted(set(state) - set(own))
     shape = sorted(k for k in state if k in own and own[k].shape != state[k].shape)

@@ -54,6 +54,7 @@ def choose_init_sources(inits: list[InitSource]) -> list[list[str]]:
     for i, source in enumerate(inits):
         trained = trained_components(source.ckpt["stage"])
         for comp in source.fits:
-            if comp not in chosen or "" in trained or comp in trained:
+            # a stage that trained a network trained its nested parts too (depth_net -> depth_net.center_head)
+            if comp not in chosen or any(t == "" or comp == t or comp.startswith(t + ".") for t in trained):
                 chosen[comp] = i
     return [[c for c in inits[i].fits if chosen.get(c) == i] for i in range(len(inits))]

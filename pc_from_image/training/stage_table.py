@@ -106,6 +106,20 @@ _ROWS = (
         completion_kind="pcn",
     ),
     Stage(
+        name="center",
+        model_kind="pipeline",
+        trains=("depth_net.center_head",),
+        # The centre head alone, on the pool5 map of the frozen encoder (no decoder, no backward through
+        # the encoder: several times cheaper than a depth step), so that a new head (depth.center_pool=grid)
+        # can be fitted to a trained network; `pcfi evaluate` runs the whole pipeline of its checkpoints.
+        loss_weights=_weights(center=1.0),
+        forward="center",
+        eval_forward="full",
+        score="total",
+        unsupported=("depth", "depth_l1", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection", "coverage"),
+        unsupported_reason="stage center trains the centre head only: it supports the center loss weight",
+    ),
+    Stage(
         name="finetune",
         model_kind="pipeline",
         trains=("",),  # `pcfi finetune --train` picks what adapts (finetune.TRAIN_CHOICES); as an init_from source every part counts as trained

@@ -2,6 +2,8 @@
 
     stage       network                 trains        forward                                   loss terms
     depth       DepthIntermediationNet  depth_net     image, mask -> depth_rel, centre          depth L2 + centre
+    center      DepthIntermediationNet  its centre    image, mask -> centre (encoder + head)    centre
+                                        head
     completion  DepthIntermediationNet  completion    GT partial cloud (GT depth, GT centre)    Chamfer, key-point Chamfer,
                                                       -> complete cloud                         BPS delta + confidence
     joint       DepthIntermediationNet  everything    image, mask, K -> everything              all of the above + L_d + L_p
@@ -168,6 +170,14 @@ def _depth_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str
     return {"depth_rel": depth, "center_code": code, "center": center}
 
 
+def _center_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    # The centre head on the encoder's pool5 map (no decoder).
+    from pc_from_image.models.depth import center_from_code
+
+    code = model.depth_net.center_code(batch["image"], batch["mask"])
+    return {"center_code": code, "center": center_from_code(code, batch["K"].to(code.dtype), model.config.depth.input_size)}
+
+
 def _gt_partial_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     # The completion of the ground-truth partial cloud (GT depth, GT centre); from its cached
     # encoding when the batch carries one (training.completion_cache).
@@ -186,6 +196,7 @@ def _full_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str,
 FORWARDS: dict[str, Callable[[nn.Module, dict[str, torch.Tensor]], dict[str, torch.Tensor]]] = {
     "points": _points_forward,
     "depth": _depth_forward,
+    "center": _center_forward,
     "gt_partial": _gt_partial_forward,
     "full": _full_forward,
 }

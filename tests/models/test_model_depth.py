@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from pc_from_image.config import DepthNetConfig, get_preset
-from pc_from_image.models.depth import DepthNet, center_from_code, code_from_center
+from pc_from_image.models.depth import DepthNet, center_features, center_from_code, code_from_center
 from pc_from_image.models.vgg import VGGEncoder, load_torchvision_vgg16
 
 
@@ -166,3 +166,43 @@ def test_flip_test_leaves_training_passes_alone(tiny):
     d, c = flip(img, mask)
     torch.testing.assert_close(d, d0)
     torch.testing.assert_close(c, c0)
+
+
+def test_center_features_against_loops():
+    x = torch.randn(2, 3, 2, 2, dtype=torch.float64)
+    mean = torch.tensor([[sum(float(x[b, c, i, j]) for i in range(2) for j in range(2)) / 4 for c in range(3)] for b in range(2)], dtype=torch.float64)
+    torch.testing.assert_close(center_features(x, "mean"), mean)
+    # grid: channel-major, then row, then column (the order the head's weights were fitted in)
+    grid = torch.tensor([[float(x[b, c, i, j]) for c in range(3) for i in range(2) for j in range(2)] for b in range(2)], dtype=torch.float64)
+    torch.testing.assert_close(center_features(x, "grid"), grid)
+    with pytest.raises(ValueError, match="pool must be"):
+        center_features(x, "max")
+
+
+def test_grid_center_head_sees_where_things_are(tiny):
+    # The grid head's input is the whole pool5 map (c5 x (S/32)^2 values): at S = 64 a 2 x 2 map.
+    cfg = dataclasses.replace(tiny.depth, input_size=64, center_pool="grid")
+    net = DepthNet(cfg).eval()
+    c5 = net.encoder.out_channels
+    assert net.center_head[0].in_features == c5 * 4
+    assert DepthNet(dataclasses.replace(cfg, center_pool="mean")).center_head[0].in_features == c5
+    with pytest.raises(ValueError, match="depth.center_pool must be one of"):
+        DepthNet(dataclasses.replace(cfg, center_pool="max"))
+
+
+@pytest.mark.parametrize("pool", ["mean", "grid"])
+@pytest.mark.parametrize("flip", [False, True])
+def test_center_code_is_the_forward_code(tiny, pool, flip):
+    # The centre stage trains through center_code (no decoder): it must give exactly the code the
+    # pipeline's forward uses, flip-averaged or not.
+    torch.manual_seed(0)
+    net = DepthNet(dataclasses.replace(tiny.depth, center_pool=pool, flip_test=flip)).eval()
+    img, mask = _asymmetric_input()
+    with torch.no_grad():
+        _, code = net(img, mask)
+        alone = net.center_code(img, mask)
+    torch.testing.assert_close(alone, code)
+    if flip:
+        with torch.no_grad():
+            single = net._center_code(img, mask)
+        assert not torch.allclose(alone, single)  # the flip pass is really in it

@@ -77,10 +77,10 @@ def test_stages_chain_through_init_from(chain):
     assert any(not torch.equal(completion[k], v) for k, v in depth.items() if k.startswith("completion."))
     # The joint stage started from the completion stage and moved every part.
     log = [json.loads(line) for line in (root / "joint" / "log.jsonl").read_text().splitlines()]
-    assert log[0]["init_from"]["loaded"] == ["depth_net", "completion"] and log[0]["init_from"]["stage"] == "completion"
+    assert log[0]["init_from"]["loaded"] == ["depth_net", "depth_net.center_head", "completion"] and log[0]["init_from"]["stage"] == "completion"
     # pcn from a grid depth checkpoint: the depth network is taken over, the PCN completion is fresh.
     plog = [json.loads(line) for line in (root / "pcn" / "log.jsonl").read_text().splitlines()]
-    assert plog[0]["init_from"]["loaded"] == ["depth_net"] and plog[0]["init_from"]["fresh"] == ["completion"]
+    assert plog[0]["init_from"]["loaded"] == ["depth_net", "depth_net.center_head"] and plog[0]["init_from"]["fresh"] == ["completion"]
     assert pcn["config"]["model"]["completion_kind"] == "pcn"
     assert all(torch.equal(pcn["model"][k], v) for k, v in depth.items() if k.startswith("depth_net."))
 
@@ -125,7 +125,7 @@ def test_init_from_twice_takes_each_network_from_the_stage_that_trained_it(chain
             "--init-from", str(root / "depth" / "last.pt"), "--init-from", str(tmp_path / "solo" / "last.pt")])
     log = [json.loads(line) for line in (tmp_path / "joint" / "log.jsonl").read_text().splitlines()]
     first, second = log[0]["init_from"]
-    assert first["loaded"] == ["depth_net"] and second["loaded"] == ["completion"]
+    assert first["loaded"] == ["depth_net", "depth_net.center_head"] and second["loaded"] == ["completion"]
     # Before its one step the joint model was exactly depth's depth_net + solo's completion:
     # verify through the reported sources rather than the (already updated) weights.
     assert first["stage"] == "depth" and second["stage"] == "completion"

@@ -28,11 +28,11 @@ from pc_from_image.training.stages import (
 
 
 def test_the_train_stages_are_the_table_rows_pcfi_train_runs():
-    assert TRAIN_STAGES == CLI_STAGES == ("depth", "completion", "joint", "psgn", "pcn")
+    assert TRAIN_STAGES == CLI_STAGES == ("depth", "completion", "joint", "psgn", "pcn", "center")
     assert set(STAGES) == {*TRAIN_STAGES, "finetune"}
     with pytest.raises(ValueError, match=r"unknown stage 'gan'; known: \('depth', 'completion'"):
         get_stage("gan")
-    with pytest.raises(ValueError, match=r"stage must be one of \('depth', 'completion', 'joint', 'psgn', 'pcn'\), got 'finetune'"):
+    with pytest.raises(ValueError, match=r"stage must be one of \('depth', 'completion', 'joint', 'psgn', 'pcn', 'center'\), got 'finetune'"):
         TrainConfig(stage="finetune", data="d", out="o").validate()
 
 
@@ -93,5 +93,5 @@ def test_a_new_stage_is_one_row(monkeypatch, tiny_overrides):
 
 
 def test_stage_forward_names_the_forwards():
-    with pytest.raises(ValueError, match=r"forward must be one of \('points', 'depth', 'gt_partial', 'full'\), got 'x'"):
+    with pytest.raises(ValueError, match=r"forward must be one of \('points', 'depth', 'center', 'gt_partial', 'full'\), got 'x'"):
         StageForward(torch.nn.Identity(), "joint", "x")
