@@ -56,12 +56,10 @@ class StageClock:
 
     def parts_ms(self) -> dict[str, float]:
         t = self.t
-        return {
-            "depth": 1e3 * (t["depth.end"] - t["depth.start"]),
-            "encoding": 1e3 * (t["completion.start"] - t["depth.end"]),
-            "cnn": 1e3 * (t["folding.start"] - t["completion.start"]),
-            "folding": 1e3 * (t["folding.end"] - t["folding.start"]),
-        }
+        parts = {"depth": 1e3 * (t["depth.end"] - t["depth.start"]), "encoding": 1e3 * (t["completion.start"] - t["depth.end"])}
+        if "folding.start" not in t:  # a head without folding (the cpu-surface presets: u = 1)
+            return {**parts, "cnn": 1e3 * (t["completion.end"] - t["completion.start"])}
+        return {**parts, "cnn": 1e3 * (t["folding.start"] - t["completion.start"]), "folding": 1e3 * (t["folding.end"] - t["folding.start"])}
 
 
 def _counts(ctx, heavy: bool) -> dict:
@@ -93,6 +91,8 @@ def _timed(ctx, prefix: str, label: str, fn_of_batch, heavy: bool, notes: str, c
     if clock is not None and parts:
         for key, name in (("depth", "depth net"), ("encoding", "centre + back-projection + grid encoding"),
                           ("cnn", "3D CNN + key points"), ("folding", "folding decoder")):
+            if key not in parts[0]:
+                continue
             out.append(make_row(f"forward.{prefix}.b1.{key}_ms", f"{label}, batch 1: {name}", statistics.median(p[key] for p in parts), "ms",
                                 ctx.threads, repeats=len(parts), notes="median over the batch-1 runs (forward hooks)",
                                 peak_rss_mb=peak, peak_scope=SCOPE))
@@ -122,9 +122,13 @@ def pipeline_rows(ctx, preset: str, weights: str | None = None) -> list[dict]:
         prefix, label, init = "shipped", f"shipped weights ({SHIPPED.name})", "trained"
     model.for_inference()  # as pcfi reconstruct runs it (channels-last depth network on the CPU)
     cfg = model.config
-    if not hasattr(model.completion, "folding"):
+    if cfg.completion_kind != "grid":
         raise ValueError(f"{label}: the stage split needs the grid completion (completion_kind 'grid')")
-    clock = StageClock({"depth": model.depth_net, "completion": model.completion, "folding": model.completion.folding})
+    stages = {"depth": model.depth_net, "completion": model.completion}
+    if getattr(model.completion, "folding", None) is not None:
+        stages["folding"] = model.completion.folding
+    clock = StageClock(stages)
+    notes_flip = "; depth.flip_test: the depth net runs on the crop and its mirror" if cfg.depth.flip_test else ""
     inputs = {b: example_batch(cfg, b) for b in (1, 16)}
 
     def fn_of_batch(b):
@@ -139,7 +143,7 @@ def pipeline_rows(ctx, preset: str, weights: str | None = None) -> list[dict]:
     pixels = inputs[16][3]
     params = sum(p.numel() for p in model.parameters())
     notes = (f"{init}, for_inference(), S={cfg.depth.input_size}, k={cfg.completion.grid_k}, N={cfg.completion.num_points}, {params / 1e6:.2f} M params; "
-             f"partial cloud {min(pixels)}-{max(pixels)} points (mask pixels of the examples)")
+             f"partial cloud {min(pixels)}-{max(pixels)} points (mask pixels of the examples){notes_flip}")
     return _timed(ctx, prefix, label, fn_of_batch, heavy=preset == "paper", notes=notes, clock=clock)
 
 

@@ -80,3 +80,47 @@ $P train --stage depth --data $M --out runs/depth-mix3 --preset cpu-surface --se
   --init-from weights/pcfi-cpu-surface-mix50.pt --steps 20000 --batch-size 8 --lr 2e-4 --lr-schedule cosine \
   --warmup-steps 100 --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 \
   --checkpoint-every-s 180 --max-minutes 900 --preload lazy --no-progress
+# (Resumed in session 8 with --steps 9000; its val depth L1 at step 1000 was 0.1730, worse than its start, and the run
+# was lost with that session's machine before it finished.)
+
+# ---- Session 9 (docs/results.md section 10) ----
+# The data again on a new machine (same seeds and sources; the release's synth13 test score came back to the digit):
+#   pcfi synth --out data_out/synth13 -n 200 --views 12 --size 128 --seed 0 -j 2
+#   pcfi meshes import --out data_out/meshes && pcfi render --meshes data_out/meshes --out data_out/real-meshes --views 12 --size 128 -j 2
+#   pcfi meshes mix --synth data_out/synth13 --real data_out/real-meshes --real-share 0.5 --out data_out/mix50
+# Flip test on the release, no training: the same weights with depth.flip_test=true.
+$P export weights/pcfi-cpu-surface-mix50.pt --out runs/flip9.pt --set depth.flip_test=true
+# The controlled 3D-2D refinement pair at the release's operating point: 600 joint steps from the release, side by side
+# (one thread each), identical but for L_d + L_p (partial_to_full, projection) off in the second.
+R="--stage joint --data $M --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt
+   --steps 600 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1
+   --gt-points 4096 --eval-every 300 --val-items 200 --checkpoint-every-s 180 --max-minutes 90 --preload lazy --no-progress --seed 0"
+$P train $R --out runs/refine-on9 &
+$P train $R --weight partial_to_full=0 --weight projection=0 --out runs/refine-off9 &
+wait
+# Each into one checkpoint on 200 val views of each domain (--steps 0, as in session 6), the release too:
+for run in release=weights/pcfi-cpu-surface-mix50.pt on9=runs/refine-on9/best.pt off9=runs/refine-off9/best.pt; do
+  for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val9-${run%%=*}-$d --init-from ${run#*=}; done
+done
+# Centre heads fitted alone on the release's frozen encoder (the center stage), grid and mean, side by side:
+C="--stage center --data $M --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt --steps 4000
+   --batch-size 32 --lr 1e-3 --lr-schedule cosine --warmup-steps 50 --eval-every 1000 --val-items 520 --checkpoint-every-s 180
+   --preload memory --no-progress --seed 0"
+$P train $C --set depth.center_pool=grid --out runs/center-grid9 &
+$P train $C --set depth.center_pool=mean --out runs/center-mean9 &
+wait
+$P train --stage center --data $M --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt \
+  --steps 0 --val-items 520 --preload lazy --no-progress --out runs/center-release9    # the release's own head, same val views
+for d in synth13 real-meshes; do
+  $P train $O --set depth.center_pool=grid --data data_out/$d --out runs/val9-grid9-$d --init-from runs/center-grid9/best.pt
+  $P train $O --data data_out/$d --out runs/val9-mean9-$d --init-from runs/center-mean9/best.pt
+done
+# 300 joint steps from the grid-head network (OMP_NUM_THREADS=2):
+$P train --stage joint --data $M --preset cpu-surface --set depth.width=0.25 --set depth.center_pool=grid \
+  --init-from runs/center-grid9/best.pt --steps 300 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 20 \
+  --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 0 --val-items 200 \
+  --checkpoint-every-s 180 --max-minutes 30 --preload lazy --no-progress --seed 0 --out runs/joint-grid9
+# Test of the flip test, 390 views of each split, then the release:
+$P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --weights runs/flip9.pt --data data_out/synth13 $E --out eval_out/s9-flip-synth
+$P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --weights runs/flip9.pt --data data_out/real-meshes $E --out eval_out/s9-flip-real
+$P export weights/pcfi-cpu-surface-mix50.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true

@@ -97,8 +97,9 @@ def test_stage_weights_and_trainable_parts(tiny_overrides):
         "joint": set(terms),
         "psgn": {"chamfer"},
         "pcn": {"chamfer", "keypoint_chamfer"},
+        "center": {"center"},
     }
-    trained = {"depth": "depth_net.", "completion": "completion.", "pcn": "completion.", "joint": "", "psgn": ""}
+    trained = {"depth": "depth_net.", "completion": "completion.", "pcn": "completion.", "joint": "", "psgn": "", "center": "depth_net.center_head."}
     for stage in STAGES:
         cfg = _cfg(stage=stage, overrides=tiny_overrides)
         model_cfg = model_config_for(cfg)
