@@ -56,7 +56,7 @@ class ModelEntry:
 
     def ignored_fields(self, component: str) -> tuple[str, ...]:
         """Fields whose differences do not stop ``component`` from fitting: those its nested components own."""
-        return tuple(f for nested, fields in self.owned.items() if nested != component and self.owner(nested) == component for f in fields)
+        return tuple(f for nested, fields in self.owned.items() if self.owner(nested) == component for f in fields)
 
 
 MODELS: dict[str, ModelEntry] = {}

@@ -52,6 +52,11 @@ def center_features(x: torch.Tensor, pool: str) -> torch.Tensor:
     raise ValueError(f"pool must be 'mean' or 'grid', got {pool!r}")
 
 
+def _mirror_mean(code: torch.Tensor, b: int) -> torch.Tensor:
+    """Mean of the codes of b crops (code[:b]) and of their mirrors (code[b:]), the mirrors' du negated: (2b, 3) -> (b, 3)."""
+    return 0.5 * (code[:b] + code[b:] * code.new_tensor([-1.0, 1.0, 1.0]))
+
+
 def code_from_center(center: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
     """Inverse of ``center_from_code``: center (B, 3), K (B, 4) -> code (B, 3)."""
     half = size / 2.0
@@ -114,16 +119,14 @@ class DepthNet(nn.Module):
         """
         b = image.shape[0]
         depth, code = self.single(torch.cat([image, image.flip(-1)]), torch.cat([mask, mask.flip(-1)]))
-        mirror_code = code[b:] * code.new_tensor([-1.0, 1.0, 1.0])
-        return 0.5 * (depth[:b] + depth[b:].flip(-1)), 0.5 * (code[:b] + mirror_code)
+        return 0.5 * (depth[:b] + depth[b:].flip(-1)), _mirror_mean(code, b)
 
     def center_code(self, image: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The centre head alone (encoder + head, no decoder): image (B, 3, S, S), mask (B, 1, S, S) -> code (B, 3).
         Flip-averaged in eval mode when ``flip_test`` is set, as ``forward``."""
         if self.cfg.flip_test and not self.training:
-            b = image.shape[0]
             code = self._center_code(torch.cat([image, image.flip(-1)]), torch.cat([mask, mask.flip(-1)]))
-            return 0.5 * (code[:b] + code[b:] * code.new_tensor([-1.0, 1.0, 1.0]))
+            return _mirror_mean(code, image.shape[0])
         return self._center_code(image, mask)
 
     def _center_code(self, image: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

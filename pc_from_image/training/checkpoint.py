@@ -172,8 +172,7 @@ def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig)
 def load_components(model: nn.Module, ckpt: dict[str, Any], components: list[str], path: str | os.PathLike[str]) -> None:
     """Copy the weights of the named top-level sub-networks ("" = all) from a checkpoint into model."""
     own = model.state_dict()
-    entry = MODELS.get(ckpt["model_kind"])
-    owner = entry.owner if entry is not None else (lambda key: next((c for c in components if c == "" or key.startswith(c + ".")), None))
+    owner = MODELS[ckpt["model_kind"]].owner  # load_checkpoint refuses an unregistered kind
     state = {key: value for key, value in ckpt["model"].items() if owner(key) in components}
     expected = [k for k in own if owner(k) in components]
     missing = sorted(set(expected) - set(state))
