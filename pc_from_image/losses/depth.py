@@ -1,4 +1,4 @@
-"""Stage-1 losses of the depth network: masked depth L2 / L1 and the centre-placement loss."""
+"""Stage-1 losses of the depth network: masked depth L2 / L1, the multi-scale gradient term and the centre-placement loss."""
 
 from __future__ import annotations
 
@@ -33,6 +33,40 @@ def depth_l1_loss(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) 
     """
     diff, count = _masked_diff(pred, target, mask)
     return diff.abs().sum() / count
+
+
+GRAD_SCALES = (1, 2, 4, 8)
+
+
+def depth_grad_loss(
+    pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, scales: tuple[int, ...] = GRAD_SCALES
+) -> torch.Tensor:
+    """Multi-scale gradient matching on relative depth (MiDaS, Ranftl et al. 2020, eq. 11, on the residual).
+
+    pred, target: (B, 1, H, W) or (B, H, W), object units; mask: same shape, bool or {0, 1}.
+    r = pred - target. At each scale s the maps are subsampled with stride s and, for every pair of
+    horizontally or vertically adjacent samples that both lie in the mask, |r_a - r_b| is summed;
+    the loss is the mean over scales of that sum divided by the scale's number of pairs (0 where a
+    scale has none). A residual that is constant over the object costs nothing: the term measures
+    slope errors (a surface seen tilted the wrong way), which an L1 on depth counts only where they
+    add up, and the coarse scales see the long-range ones. Targets outside the mask are ignored.
+    """
+    if not scales or any(int(s) != s or s < 1 for s in scales):
+        raise ValueError(f"scales must be positive integers, got {scales}")
+    diff, _ = _masked_diff(pred, target, mask)
+    m = mask > 0.5 if mask.dtype != torch.bool else mask
+    total = diff.new_zeros(())
+    for s in scales:
+        r, v = diff[..., ::s, ::s], m[..., ::s, ::s]
+        terms = []
+        for a, b, va, vb in ((r[..., :, 1:], r[..., :, :-1], v[..., :, 1:], v[..., :, :-1]),
+                             (r[..., 1:, :], r[..., :-1, :], v[..., 1:, :], v[..., :-1, :])):
+            pair = va & vb
+            terms.append(((a - b).abs() * pair).sum())
+            terms.append(pair.sum())
+        count = terms[1] + terms[3]
+        total = total + (terms[0] + terms[2]) / count.clamp(min=1)
+    return total / len(scales)
 
 
 def center_loss(pred: torch.Tensor, target: torch.Tensor, K: torch.Tensor) -> torch.Tensor:

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import torch
 
 from pc_from_image.losses.chamfer import chamfer_loss
-from pc_from_image.losses.depth import center_loss, depth_l1_loss, depth_loss
+from pc_from_image.losses.depth import center_loss, depth_grad_loss, depth_l1_loss, depth_loss
 from pc_from_image.losses.grid_targets import confidence_loss, delta_loss, grid_targets
 from pc_from_image.losses.refinement import coverage_loss, partial_to_full_loss, projection_loss
 
@@ -28,6 +28,7 @@ class LossWeights:
 
     depth: float = 1.0  # masked L2 on relative depth (stage 1, joint)
     depth_l1: float = 0.0  # masked L1 on relative depth (the reported MAE); an alternative to the L2 term
+    depth_grad: float = 0.0  # multi-scale gradient matching on relative depth: slope errors (losses.depth.depth_grad_loss)
     center: float = 1.0  # centre placement (stage 1, joint)
     chamfer: float = 1.0  # Chamfer of the final N points to the GT cloud
     keypoint_chamfer: float = 1.0  # Chamfer of the m key points to the GT cloud (PCN-style coarse loss)
@@ -108,6 +109,12 @@ def joint_loss(
             _need(outputs, "depth_rel", "depth_l1", "outputs"),
             _need(batch, "gt_depth_rel", "depth_l1", "batch"),
             _need(batch, "mask", "depth_l1", "batch"),
+        )
+    if w.depth_grad:
+        parts["depth_grad"] = depth_grad_loss(
+            _need(outputs, "depth_rel", "depth_grad", "outputs"),
+            _need(batch, "gt_depth_rel", "depth_grad", "batch"),
+            _need(batch, "mask", "depth_grad", "batch"),
         )
     if w.center:
         parts["center"] = center_loss(

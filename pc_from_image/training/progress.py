@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 # Short names keep the progress line within a terminal; log.jsonl has the full names.
-SHORT_NAMES = {"total": "loss", "depth": "dep", "depth_l1": "dl1", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
+SHORT_NAMES = {"total": "loss", "depth": "dep", "depth_l1": "dl1", "depth_grad": "dgr", "center": "ctr", "chamfer": "cd", "keypoint_chamfer": "kcd",
                "delta": "dlt", "confidence": "conf", "partial_to_full": "Ld", "projection": "Lp", "coverage": "cov", "source": "src"}
 
 

@@ -17,7 +17,7 @@ from types import MappingProxyType
 from typing import Mapping
 
 # Terms that need ground truth (depth, centre or the complete cloud); an unlabeled photo has none.
-GT_TERMS = ("depth", "depth_l1", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")
+GT_TERMS = ("depth", "depth_l1", "depth_grad", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ _ROWS = (
         eval_forward="depth",
         score="total",
         unsupported=("chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection"),
-        unsupported_reason="stage depth runs the depth network only: it supports the depth, depth_l1 and center loss weights",
+        unsupported_reason="stage depth runs the depth network only: it supports the depth, depth_l1, depth_grad and center loss weights",
     ),
     Stage(
         name="completion",
@@ -66,8 +66,8 @@ _ROWS = (
         # From the image through the (frozen, init-from) depth network: the paper's "w/o 3D-2D refinement" row.
         eval_forward="full",
         score="chamfer",
-        unsupported=("depth", "depth_l1", "center", "partial_to_full"),
-        unsupported_reason="stage completion has no predicted depth: loss weights depth, depth_l1, center and partial_to_full must be 0",
+        unsupported=("depth", "depth_l1", "depth_grad", "center", "partial_to_full"),
+        unsupported_reason="stage completion has no predicted depth: loss weights depth, depth_l1, depth_grad, center and partial_to_full must be 0",
         cached_encodings=True,
     ),
     Stage(
@@ -90,7 +90,7 @@ _ROWS = (
         forward="points",
         eval_forward="points",
         score="chamfer",
-        unsupported=("depth", "depth_l1", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full"),
+        unsupported=("depth", "depth_l1", "depth_grad", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full"),
         unsupported_reason="stage psgn predicts points only: it supports the chamfer and projection loss weights",
     ),
     Stage(
@@ -101,8 +101,8 @@ _ROWS = (
         forward="gt_partial",
         eval_forward="full",
         score="chamfer",
-        unsupported=("depth", "depth_l1", "center", "partial_to_full"),
-        unsupported_reason="stage pcn has no predicted depth: loss weights depth, depth_l1, center and partial_to_full must be 0",
+        unsupported=("depth", "depth_l1", "depth_grad", "center", "partial_to_full"),
+        unsupported_reason="stage pcn has no predicted depth: loss weights depth, depth_l1, depth_grad, center and partial_to_full must be 0",
         completion_kind="pcn",
     ),
     Stage(
@@ -116,7 +116,7 @@ _ROWS = (
         forward="center",
         eval_forward="full",
         score="total",
-        unsupported=("depth", "depth_l1", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection", "coverage"),
+        unsupported=("depth", "depth_l1", "depth_grad", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection", "coverage"),
         unsupported_reason="stage center trains the centre head only: it supports the center loss weight",
     ),
     Stage(

@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from pc_from_image.losses.depth import center_loss, depth_l1_loss, depth_loss
+from pc_from_image.losses.depth import center_loss, depth_grad_loss, depth_l1_loss, depth_loss
 
 
 def test_depth_loss_matches_loop_and_ignores_outside():
@@ -40,6 +40,48 @@ def test_depth_l1_loss_matches_loop_and_gradient_is_the_sign():
     sign = torch.sign(pred.detach() - target) / len(pixels)
     assert torch.allclose(pred.grad[mask], sign[mask]) and bool((pred.grad[~mask] == 0).all())
     assert depth_l1_loss(pred, target, torch.zeros_like(mask)).item() == 0.0
+
+
+def _grad_loss_loop(pred, target, mask, scales):
+    """depth_grad_loss written out pixel by pixel: pairs of stride-s neighbours inside the mask."""
+    b, _, h, w = pred.shape
+    per_scale = []
+    for s in scales:
+        total, count = 0.0, 0
+        for n in range(b):
+            for y in range(0, h, s):
+                for x in range(0, w, s):
+                    for y2, x2 in ((y, x + s), (y + s, x)):
+                        if y2 < h and x2 < w and mask[n, 0, y, x] and mask[n, 0, y2, x2]:
+                            r1 = pred[n, 0, y, x].item() - target[n, 0, y, x].item()
+                            r2 = pred[n, 0, y2, x2].item() - target[n, 0, y2, x2].item()
+                            total += abs(r1 - r2)
+                            count += 1
+        per_scale.append(total / count if count else 0.0)
+    return sum(per_scale) / len(per_scale)
+
+
+def test_depth_grad_loss_matches_loop_and_gradcheck():
+    torch.manual_seed(2)
+    pred, target = torch.randn(2, 1, 9, 11, dtype=torch.float64), torch.randn(2, 1, 9, 11, dtype=torch.float64)
+    mask = torch.rand(2, 1, 9, 11) > 0.3
+    target_bad = target.clone()
+    target_bad[~mask] = float("nan")
+    for scales in ((1,), (1, 2, 4), (3, 8)):
+        want = _grad_loss_loop(pred, target, mask, scales)
+        assert math.isclose(depth_grad_loss(pred, target_bad, mask, scales).item(), want, rel_tol=1e-12)
+    # A residual constant over the object (a pure offset along the ray) costs nothing; a tilt does.
+    assert depth_grad_loss(target + 0.3, target_bad, mask).item() < 1e-12
+    tilt = torch.arange(11, dtype=torch.float64).expand(2, 1, 9, 11) * 0.01
+    assert depth_grad_loss(target + tilt, target_bad, mask).item() > 0.01
+    p = pred.clone().requires_grad_(True)
+    # Away from |0| kinks (random residual differences almost surely are), the term is differentiable.
+    assert torch.autograd.gradcheck(lambda q: depth_grad_loss(q, target, mask, (1, 2)), (p,))
+    depth_grad_loss(p, target_bad, mask.float()).backward()
+    assert torch.isfinite(p.grad).all() and bool((p.grad[~mask] == 0).all())
+    assert depth_grad_loss(pred, target, torch.zeros_like(mask)).item() == 0.0
+    with pytest.raises(ValueError, match="positive integers"):
+        depth_grad_loss(pred, target, mask, (0,))
 
 
 def test_center_loss_formula():

@@ -64,7 +64,7 @@ def test_stage_weights_skip_terms_and_their_keys():
     comp_out = {k: o[k] for k in ("points", "keypoints", "delta", "coarse", "confidence")}
     _, parts = joint_loss(comp_out, {"gt_points": b["gt_points"]}, LossWeights.completion_stage())
     assert set(parts) == {"chamfer", "keypoint_chamfer", "delta", "confidence"}
-    assert set(joint_loss(o, b, LossWeights.joint())[1]) == set(LossWeights.term_names()) - {"coverage", "depth_l1"}  # coverage, depth_l1: off unless asked
+    assert set(joint_loss(o, b, LossWeights.joint())[1]) == set(LossWeights.term_names()) - {"coverage", "depth_l1", "depth_grad"}  # coverage, depth_l1, depth_grad: off unless asked
 
 
 def test_missing_key_and_all_zero_messages():
