@@ -124,3 +124,13 @@ $P train --stage joint --data $M --preset cpu-surface --set depth.width=0.25 --s
 $P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --weights runs/flip9.pt --data data_out/synth13 $E --out eval_out/s9-flip-synth
 $P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --weights runs/flip9.pt --data data_out/real-meshes $E --out eval_out/s9-flip-real
 $P export weights/pcfi-cpu-surface-mix50.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+
+# ---- Session 10 (docs/results.md section 11) ----
+# The release's depth network, longer on mix50 (56 000 samples, lr 1e-4 cosine; first started with --steps 10000, stopped by SIGTERM at step ~220 and resumed with --resume --steps 7000 to fit the session), as a controlled pair side by side (one
+# thread each, same seed and data order): masked L1 alone, and L1 + the multi-scale gradient term (depth_grad).
+D="--stage depth --data $M --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt
+   --steps 7000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260
+   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 110 --preload memory --no-progress --seed 0"
+$P train $D --out runs/depth10a &
+$P train $D --weight depth_grad=1 --out runs/depth10b &
+wait

@@ -7,7 +7,9 @@ parameters), which halves the file with a relative rounding of at most 2^-11 per
 
 ``settings`` change stored model-config fields that shape no weight (``depth.flip_test``,
 ``completion.keypoint_pool``): how the release runs, not what it learned. A setting that changes
-the network's shape is refused, because the weights would no longer fit.
+the network's shape is refused, because the weights would no longer fit, unless it is in
+``RESHAPERS``: a larger ``depth.width`` widens the trained depth network so that it computes
+(almost) the same function (models.widen, Net2WiderNet), a start for a wider run.
 """
 
 from __future__ import annotations
@@ -35,28 +37,55 @@ def release_payload(
         raise ValueError(f"dtype must be one of {sorted(_DTYPES)}, got {dtype!r}")
     target = _DTYPES[dtype]
     out = {k: v for k, v in ckpt.items() if k not in _DROPPED and k not in ("format", "format_version", "package_version")}
-    out["model"] = {k: (v.to(target) if v.is_floating_point() else v) for k, v in ckpt["model"].items()}
+    state = ckpt["model"]
     out["release"] = {"dtype": dtype, "source": source, "source_package_version": ckpt.get("package_version")}
     if settings:
-        out["config"] = {**ckpt["config"], "model": _with_settings(ckpt, settings)}
+        model_cfg, state = _with_settings(ckpt, settings)
+        out["config"] = {**ckpt["config"], "model": model_cfg}
         out["release"]["settings"] = dict(settings)
+    out["model"] = {k: (v.to(target) if v.is_floating_point() else v) for k, v in state.items()}
     return out
 
 
-def _with_settings(ckpt: dict[str, Any], settings: dict[str, Any]) -> dict[str, Any]:
-    """The stored model config with ``settings`` applied, checked against the stored weights."""
+def _widen_depth(ckpt: dict[str, Any], cfg: Any) -> dict[str, torch.Tensor]:
+    """The stored weights with the depth network widened to cfg.depth.width (models.widen)."""
+    from pc_from_image.config import ModelConfig
+    from pc_from_image.models.build import build_model, load_state
+    from pc_from_image.models.widen import widen_depth_net
+
+    if ckpt["model_kind"] != "pipeline":
+        raise ValueError(f"--set depth.width: only a pipeline checkpoint has a depth network to widen (this is {ckpt['model_kind']!r})")
+    narrow = build_model("pipeline", ModelConfig.from_dict(ckpt["config"]["model"]))
+    load_state(narrow, ckpt["model"], "checkpoint")
+    wide = build_model("pipeline", cfg)
+    state = {k: v for k, v in narrow.state_dict().items() if not k.startswith("depth_net.")}
+    state.update({f"depth_net.{k}": v for k, v in widen_depth_net(narrow.depth_net, cfg.depth.width).state_dict().items()})
+    wide.load_state_dict(state)  # strict: every key of the wide network is there, with its shape
+    return wide.state_dict()
+
+
+# Settings that shape weights, with the rule that maps the trained weights to the new shape.
+RESHAPERS = {"depth.width": _widen_depth}
+
+
+def _with_settings(ckpt: dict[str, Any], settings: dict[str, Any]) -> tuple[dict[str, Any], dict[str, torch.Tensor]]:
+    """(the stored model config with ``settings`` applied, the weights for it), checked against the network's shapes."""
     from pc_from_image.config import ModelConfig
     from pc_from_image.models.build import build_model
     from pc_from_image.overrides import with_overrides
 
     cfg = with_overrides(ModelConfig.from_dict(ckpt["config"]["model"]), settings, "model").validate()
+    state = ckpt["model"]
+    for key in sorted(set(settings) & set(RESHAPERS)):
+        state = RESHAPERS[key]({**ckpt, "model": state}, cfg)
     expected = {k: tuple(v.shape) for k, v in build_model(ckpt["model_kind"], cfg).state_dict().items()}
-    if expected != {k: tuple(v.shape) for k, v in ckpt["model"].items()}:
+    if expected != {k: tuple(v.shape) for k, v in state.items()}:
         raise ValueError(
             f"--set {', '.join(sorted(settings))}: changes the network's shape, so the trained weights would not fit; "
-            "at export only settings that shape no weight can change (e.g. depth.flip_test, completion.keypoint_pool)"
+            "at export only settings that shape no weight can change (e.g. depth.flip_test, completion.keypoint_pool), "
+            f"and {', '.join(sorted(RESHAPERS))} (widened)"
         )
-    return cfg.to_dict()
+    return cfg.to_dict(), state
 
 
 def export_checkpoint(

@@ -66,8 +66,32 @@ def test_export_set_changes_a_setting_that_shapes_no_weight(tiny_data, tiny_over
 
 def test_export_set_refuses_a_setting_that_changes_the_weights(tiny_data, tiny_overrides, tmp_path):
     src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
-    res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.width=0.5"])
+    res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.center_hidden=4"])
     assert res.exit_code == 2 and not (tmp_path / "w.pt").exists()
-    assert "depth.width" in res.output and "shape" in res.output
+    assert "depth.center_hidden" in res.output and "shape" in res.output
+    narrower = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.width=0.03"])
+    assert narrower.exit_code == 2 and "only grow" in narrower.output and not (tmp_path / "w.pt").exists()
     typo = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.flip=true"])
     assert typo.exit_code == 2 and "flip_test" in typo.output
+
+
+def test_export_set_depth_width_widens_the_trained_depth_network(tiny_data, tiny_overrides, tmp_path):
+    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+    res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--dtype", "float32", "--set", "depth.width=0.125"])
+    assert res.exit_code == 0, res.output
+    narrow, _ = load_model(src)
+    wide, ckpt = load_model(tmp_path / "w.pt")
+    assert wide.config.depth.width == 0.125 and ckpt["release"]["settings"] == {"depth.width": 0.125}
+    n_params = [sum(p.numel() for p in m.depth_net.parameters()) for m in (narrow, wide)]
+    assert n_params[1] > 3 * n_params[0]
+    # Everything but the depth network is copied as it is.
+    rest = [(k, v) for k, v in narrow.state_dict().items() if not k.startswith("depth_net.")]
+    assert rest and all(torch.equal(v, wide.state_dict()[k]) for k, v in rest)
+    s = ckpt["preprocessing"]["input_size"]
+    image = torch.rand(2, 3, s, s, generator=torch.Generator().manual_seed(1))
+    mask = torch.zeros(2, 1, s, s, dtype=torch.bool)
+    mask[..., 4:28, 6:26] = True
+    with torch.inference_mode():
+        (d0, c0), (d1, c1) = narrow.depth_net(image, mask), wide.depth_net(image, mask)
+    # The widened network computes the same depth and centre up to the symmetry-breaking noise (1 %).
+    assert (d0 - d1).abs().mean() < 0.05 * d0.abs().mean() and (c0 - c1).abs().max() < 0.05 * c0.abs().max() + 1e-3
