@@ -19,7 +19,8 @@ def export(
     dtype: str = typer.Option("float16", "--dtype", help="float16 | bfloat16 | float32 storage of the weights."),
     settings: list[str] = typer.Option(
         [], "--set", metavar="KEY=VALUE",
-        help="Change a stored model-config field that shapes no weight (repeatable), e.g. depth.flip_test=true.",
+        help="Change a stored model-config field that shapes no weight (repeatable), e.g. depth.flip_test=true; "
+        "depth.width=W (larger) widens the trained depth network instead (docs/training.md).",
     ),
 ) -> None:
     """Strip training state from a checkpoint and store its weights compactly, for shipping."""
