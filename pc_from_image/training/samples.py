@@ -14,6 +14,10 @@ For every view of ``SynthDataset`` (S_data x S_data) this yields, at the network
                                    when asked for, so DataLoader workers compute them)
     category, object (int64)
 
+With ``mirror`` the set holds every view twice, the second time mirrored left-right
+(``mirror_sample``): an epoch is twice as long and every view is seen both ways, in an order
+the seeded sampler fixes (so a resumed run goes on exactly).
+
 When S_data != S the image is resized with OpenCV "area"/"linear", mask and depth with exact
 nearest neighbour (so a depth value always comes with its own mask bit), and K and the centre
 are carried exactly through the resize by pc_from_image.geometry. Render the data at the
@@ -64,12 +68,36 @@ def resize_view(
     return img, msk, dep, k_vec, c.as_vector()
 
 
+def mirror_sample(sample: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The sample of the view's left-right mirror image, geometry carried exactly.
+
+    Mirroring the S x S image maps the continuous coordinate u to S - u (pixel column j to
+    S - 1 - j), so cx -> S - cx and u_c -> S - u_c, and a camera point (x, y, z) to (-x, y, z):
+    the object-frame GT points (camera-oriented, models.depth) get x negated. Depth relative to
+    the centre is the same value at the mirrored pixel. Reads and returns the keys image (3, S, S),
+    mask (1, S, S), K (4,), gt_center (3,), gt_depth_rel (1, S, S), gt_points (N, 3); others pass.
+    """
+    s = sample["image"].shape[-1]
+    out = dict(sample)
+    for key in ("image", "mask", "gt_depth_rel"):
+        out[key] = sample[key].flip(-1)
+    K = sample["K"].clone()
+    K[2] = s - K[2]
+    center = sample["gt_center"].clone()
+    center[0] = s - center[0]
+    points = sample["gt_points"].clone()
+    points[:, 0] = -points[:, 0]
+    out["K"], out["gt_center"], out["gt_points"] = K, center, points
+    return out
+
+
 class TrainingSamples(Dataset):
     """A view data set (SynthDataset or a Subset of it) as network inputs + targets (module docstring).
 
     model_cfg decides S and the normalisation; with_silhouette_dt adds the distance field L_p needs
     and grid_targets_k > 0 the grid-head targets on a k^3 grid (both computed here, so DataLoader
-    workers do it off the training process).
+    workers do it off the training process). mirror: every view also as its mirror image (items
+    len(views) + i = ``mirror_sample`` of item i).
     """
 
     def __init__(
@@ -80,8 +108,10 @@ class TrainingSamples(Dataset):
         grid_targets_k: int = 0,
         confidence_sigma: float | None = None,
         confidence_rule: str = "gaussian",
+        mirror: bool = False,
     ) -> None:
         self.views = views
+        self.mirror = mirror
         self.grid_targets_k = grid_targets_k
         self.confidence_sigma = confidence_sigma
         self.confidence_rule = confidence_rule
@@ -91,10 +121,15 @@ class TrainingSamples(Dataset):
         self.with_silhouette_dt = with_silhouette_dt
 
     def __len__(self) -> int:
-        return len(self.views)
+        return len(self.views) * (2 if self.mirror else 1)
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
-        item = self.views[index]
+        n = len(self.views)
+        if not -len(self) <= index < len(self):
+            raise IndexError(f"sample {index} of {len(self)}")
+        index %= len(self)
+        mirrored = index >= n
+        item = self.views[index - n if mirrored else index]
         image, mask, depth = item["image"], item["mask"], item["depth"]
         K, center = item["K"], item["center_uvz"]
         if image.shape[-1] != self.size:
@@ -116,14 +151,16 @@ class TrainingSamples(Dataset):
             "category": item["category"],
             "object": item["object"],
         }
+        if mirrored:
+            out = mirror_sample(out)
         if self.with_silhouette_dt:
             from pc_from_image.losses.refinement import silhouette_distance
 
-            out["silhouette_dt"] = silhouette_distance(mask)[0]
+            out["silhouette_dt"] = silhouette_distance(out["mask"])[0]
         if self.grid_targets_k:
             from pc_from_image.losses.grid_targets import grid_targets
 
-            delta, conf = grid_targets(item["points"][None], self.grid_targets_k, self.confidence_sigma, self.confidence_rule)
+            delta, conf = grid_targets(out["gt_points"][None], self.grid_targets_k, self.confidence_sigma, self.confidence_rule)
             out["grid_delta"], out["grid_confidence"] = delta[0], conf[0]
         return out
 
@@ -133,11 +170,12 @@ PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 
 
 def labelled_samples(
-    data: DataSpec | str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int
+    data: DataSpec | str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int,
+    mirror: bool = False,
 ) -> TrainingSamples:
     """One split of a labelled data set (its kind's ``rendered`` opener, data.sources; a bare path is a
     `pcfi synth` set) as network inputs + the targets ``weights`` need (the silhouette distance for
-    L_p, the grid-head targets for delta / confidence)."""
+    L_p, the grid-head targets for delta / confidence); mirror: each view also mirrored (TrainingSamples)."""
     spec = data if isinstance(data, DataSpec) else DataSpec(bare_kind(), Path(data))
     views = spec.open(RENDERED, split, categories=categories, preload=preload, n_points=gt_points)
     return TrainingSamples(
@@ -147,6 +185,7 @@ def labelled_samples(
         grid_targets_k=model_cfg.completion.grid_k if (weights.delta or weights.confidence) else 0,
         confidence_sigma=weights.confidence_sigma,
         confidence_rule=weights.confidence_target,
+        mirror=mirror,
     )
 
 

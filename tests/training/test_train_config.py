@@ -261,3 +261,58 @@ def test_preset_loss_settings_and_unfolded_key_points():
     assert plain.confidence_target == "gaussian" and plain.keypoint_chamfer == 1
     with pytest.raises(ValueError, match="confidence_target must be one of"):
         TrainConfig(stage="completion", data="d", out="o", loss_weights={"confidence_target": "cells"}).validate()
+
+
+def test_mirrored_samples_carry_the_geometry(tiny_data, tiny_overrides):
+    from pc_from_image.data.dataset import SynthDataset
+    from pc_from_image.geometry.projection import backproject_object, project_object
+    from pc_from_image.training.samples import TrainingSamples, mirror_sample
+    from pc_from_image.training.stages import model_config_for
+
+    model_cfg = model_config_for(_cfg(overrides=tiny_overrides))
+    views = SynthDataset(tiny_data, "train", n_points=256)
+    plain = TrainingSamples(views, model_cfg, with_silhouette_dt=True, grid_targets_k=16)
+    both = TrainingSamples(views, model_cfg, with_silhouette_dt=True, grid_targets_k=16, mirror=True)
+    n = len(views)
+    assert len(both) == 2 * n and len(plain) == n
+    item, mir = plain[3], both[n + 3]
+    for key in item:
+        if key not in ("grid_delta", "grid_confidence"):
+            assert torch.equal(both[3][key], item[key]), key  # the first half is the plain set
+    s = item["image"].shape[-1]
+    assert torch.equal(mir["image"], item["image"].flip(-1)) and torch.equal(mir["mask"], item["mask"].flip(-1))
+    assert torch.equal(mir["silhouette_dt"], item["silhouette_dt"].flip(-1))
+    # Mirroring twice gives the sample back.
+    twice = mirror_sample(mirror_sample(item))
+    assert all(torch.equal(twice[k], item[k]) for k in ("image", "mask", "K", "gt_center", "gt_depth_rel", "gt_points"))
+    # The mirrored depth back-projects to the mirrored (x -> -x) surface, pixel for pixel.
+    pts, valid = backproject_object(item["gt_depth_rel"], item["mask"], item["K"][None], item["gt_center"][None])
+    pts_m, valid_m = backproject_object(mir["gt_depth_rel"], mir["mask"], mir["K"][None], mir["gt_center"][None])
+    grid = pts.reshape(s, s, 3)
+    want = grid.flip(1) * torch.tensor([-1.0, 1.0, 1.0])
+    assert valid[0].sum() > 50 and torch.equal(valid_m[0].reshape(s, s), valid[0].reshape(s, s).flip(1))
+    torch.testing.assert_close(pts_m[0].reshape(s, s, 3)[mir["mask"][0]], want[mir["mask"][0]], rtol=0, atol=1e-5)
+    # GT points project to the mirrored pixel coordinates u -> S - u.
+    uv = project_object(item["gt_points"][None].double(), item["gt_center"][None].double(), item["K"][None].double())[0]
+    uv_m = project_object(mir["gt_points"][None].double(), mir["gt_center"][None].double(), mir["K"][None].double())[0]
+    torch.testing.assert_close(uv_m, torch.stack([s - uv[:, 0], uv[:, 1]], dim=1), rtol=0, atol=1e-4)
+    # Grid targets come from the mirrored points: the k^3 grid is symmetric, so they are the plain
+    # targets with the x index reversed and the x component negated.
+    k = 16
+    d, d_m = item["grid_delta"].reshape(k, k, k, 3), mir["grid_delta"].reshape(k, k, k, 3)
+    axis = next(a for a in range(3) if torch.allclose(d_m, d.flip(a) * torch.tensor([-1.0, 1.0, 1.0]), atol=1e-5))
+    assert axis == 0
+    with pytest.raises(IndexError):
+        both[2 * n]
+
+
+def test_mirror_is_a_train_option(tiny_data):
+    from typer.testing import CliRunner
+
+    from pc_from_image.cli.app import app
+
+    with pytest.raises(ValueError, match="mirror"):
+        _cfg(stage="completion", mirror=True, completion_cache="/tmp/cache").validate()
+    res = CliRunner().invoke(app, ["train", "--stage", "completion", "--data", str(tiny_data), "--out", "/tmp/x-never",
+                                   "--mirror", "--completion-cache", "/tmp/cache-never"])
+    assert res.exit_code == 2 and "mirror" in res.output
