@@ -132,5 +132,14 @@ D="--stage depth --data $M --preset cpu-surface --set depth.width=0.25 --init-fr
    --steps 7000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260
    --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 110 --preload memory --no-progress --seed 0"
 $P train $D --out runs/depth10a &
-$P train $D --weight depth_grad=1 --out runs/depth10b &
-wait
+$P train $D --weight depth_grad=1 --out runs/depth10b &   # stopped by SIGTERM at step 1554 (after its step-1000 val) for the next run
+# The start's own val numbers (same 260 views, no update):
+$P train ${D/--steps 7000/--steps 0} --preload lazy --out runs/depth10-start
+# A wider depth network from the release's (models/widen.py; twice the width, 4x the parameters), beside depth10a with the
+# same settings (--steps 4000); stopped by SIGTERM at step 1387:
+$P export weights/pcfi-cpu-surface-mix50.pt --out runs/widen10/start-w050.pt --dtype float32 --set depth.width=0.5
+$P train --stage depth --data $M --preset cpu-surface --set depth.width=0.5 --init-from runs/widen10/start-w050.pt \
+  --steps 4000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 130 --preload memory --no-progress --seed 0 --out runs/depth10w
+# The same as depth10a with every view also mirrored (--mirror), in depth10w's place:
+$P train $D --mirror --out runs/depth10m
