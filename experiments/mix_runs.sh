@@ -143,3 +143,15 @@ $P train --stage depth --data $M --preset cpu-surface --set depth.width=0.5 --in
   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 130 --preload memory --no-progress --seed 0 --out runs/depth10w
 # The same as depth10a with every view also mirrored (--mirror), in depth10w's place:
 $P train $D --mirror --out runs/depth10m
+# The release's networks with depth10a's depth network (no update), on 200 val views of each domain:
+for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val10-a-$d --init-from runs/depth10a/best.pt; done
+# Fresh procedural objects: 600 per category (objects 0-199 are synth13's, same hash split), and the depth stage on them:
+$P synth --out data_out/synth600 -n 600 --views 12 --size 128 --seed 0 -j 1
+$P train ${D/$M/data_out/synth600} --steps 5000 --max-minutes 42 --preload lazy --out runs/depth10s   # stopped by SIGTERM at step 3396
+$P train ${D/$M/data_out/synth600} --steps 0 --preload lazy --out runs/depth10s-start                   # its start on the same val views
+# The joint fine-tune that realigns the completion with depth10m's depth network (session 6's recipe; resumed once with
+# OMP_NUM_THREADS=2 after step ~100):
+$P train --stage joint --data $M --out runs/joint10m --preset cpu-surface --set depth.width=0.25 --init-from runs/depth10m/best.pt \
+  --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1 \
+  --gt-points 4096 --eval-every 0 --val-items 200 --checkpoint-every-s 180 --max-minutes 30 --preload lazy --no-progress --seed 0
+for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val10-j-$d --init-from runs/joint10m/last.pt; done
