@@ -155,3 +155,7 @@ $P train --stage joint --data $M --out runs/joint10m --preset cpu-surface --set 
   --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1 \
   --gt-points 4096 --eval-every 0 --val-items 200 --checkpoint-every-s 180 --max-minutes 30 --preload lazy --no-progress --seed 0
 for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val10-j-$d --init-from runs/joint10m/last.pt; done
+# The release (val better on both domains) and its test scores:
+$P export runs/joint10m/last.pt --out runs/joint10m-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do $P evaluate --weights runs/joint10m-flip.pt --data data_out/$d $E --out eval_out/s10-$d; done
+$P export runs/joint10m/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
