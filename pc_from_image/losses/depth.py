@@ -5,11 +5,16 @@ from __future__ import annotations
 import torch
 
 
+def _bool_mask(mask: torch.Tensor) -> torch.Tensor:
+    """A bool or {0, 1} mask as bool, same shape."""
+    return mask > 0.5 if mask.dtype != torch.bool else mask
+
+
 def _masked_diff(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """(pred - target zeroed outside the mask, masked pixel count >= 1); shapes as depth_loss."""
     if pred.shape != target.shape or pred.shape != mask.shape:
         raise ValueError(f"pred, target and mask must share a shape, got {tuple(pred.shape)}, {tuple(target.shape)}, {tuple(mask.shape)}")
-    m = mask > 0.5 if mask.dtype != torch.bool else mask
+    m = _bool_mask(mask)
     diff = torch.where(m, pred - torch.where(m, target, torch.zeros_like(target)), torch.zeros_like(pred))
     return diff, m.sum().clamp(min=1)
 
@@ -54,18 +59,13 @@ def depth_grad_loss(
     if not scales or any(int(s) != s or s < 1 for s in scales):
         raise ValueError(f"scales must be positive integers, got {scales}")
     diff, _ = _masked_diff(pred, target, mask)
-    m = mask > 0.5 if mask.dtype != torch.bool else mask
+    m = _bool_mask(mask)
     total = diff.new_zeros(())
     for s in scales:
         r, v = diff[..., ::s, ::s], m[..., ::s, ::s]
-        terms = []
-        for a, b, va, vb in ((r[..., :, 1:], r[..., :, :-1], v[..., :, 1:], v[..., :, :-1]),
-                             (r[..., 1:, :], r[..., :-1, :], v[..., 1:, :], v[..., :-1, :])):
-            pair = va & vb
-            terms.append(((a - b).abs() * pair).sum())
-            terms.append(pair.sum())
-        count = terms[1] + terms[3]
-        total = total + (terms[0] + terms[2]) / count.clamp(min=1)
+        pair_x, pair_y = v[..., :, 1:] & v[..., :, :-1], v[..., 1:, :] & v[..., :-1, :]
+        summed = ((r[..., :, 1:] - r[..., :, :-1]).abs() * pair_x).sum() + ((r[..., 1:, :] - r[..., :-1, :]).abs() * pair_y).sum()
+        total = total + summed / (pair_x.sum() + pair_y.sum()).clamp(min=1)
     return total / len(scales)
 
 

@@ -86,6 +86,10 @@ class LossWeights:
         return cls(**d)
 
 
+# The per-pixel terms on relative depth: (predicted depth_rel, gt_depth_rel, mask) -> scalar.
+_DEPTH_TERMS = {"depth": depth_loss, "depth_l1": depth_l1_loss, "depth_grad": depth_grad_loss}
+
+
 def _need(d: dict, key: str, term: str, where: str) -> torch.Tensor:
     if key not in d:
         raise ValueError(f"loss term {term!r} has a non-zero weight but {where} has no {key!r}")
@@ -98,24 +102,13 @@ def joint_loss(
     """(total scalar, {term: detached unweighted value}) for the terms with non-zero weight."""
     parts: dict[str, torch.Tensor] = {}
     w = weights
-    if w.depth:
-        parts["depth"] = depth_loss(
-            _need(outputs, "depth_rel", "depth", "outputs"),
-            _need(batch, "gt_depth_rel", "depth", "batch"),
-            _need(batch, "mask", "depth", "batch"),
-        )
-    if w.depth_l1:
-        parts["depth_l1"] = depth_l1_loss(
-            _need(outputs, "depth_rel", "depth_l1", "outputs"),
-            _need(batch, "gt_depth_rel", "depth_l1", "batch"),
-            _need(batch, "mask", "depth_l1", "batch"),
-        )
-    if w.depth_grad:
-        parts["depth_grad"] = depth_grad_loss(
-            _need(outputs, "depth_rel", "depth_grad", "outputs"),
-            _need(batch, "gt_depth_rel", "depth_grad", "batch"),
-            _need(batch, "mask", "depth_grad", "batch"),
-        )
+    for name, term in _DEPTH_TERMS.items():
+        if getattr(w, name):
+            parts[name] = term(
+                _need(outputs, "depth_rel", name, "outputs"),
+                _need(batch, "gt_depth_rel", name, "batch"),
+                _need(batch, "mask", name, "batch"),
+            )
     if w.center:
         parts["center"] = center_loss(
             _need(outputs, "center", "center", "outputs"),

@@ -16,8 +16,10 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Mapping
 
+# The terms on the predicted relative depth map (losses.joint); a stage without one has none of them.
+DEPTH_TERMS = ("depth", "depth_l1", "depth_grad")
 # Terms that need ground truth (depth, centre or the complete cloud); an unlabeled photo has none.
-GT_TERMS = ("depth", "depth_l1", "depth_grad", "center", "chamfer", "keypoint_chamfer", "delta", "confidence")
+GT_TERMS = (*DEPTH_TERMS, "center", "chamfer", "keypoint_chamfer", "delta", "confidence")
 
 
 @dataclass(frozen=True)
@@ -66,7 +68,7 @@ _ROWS = (
         # From the image through the (frozen, init-from) depth network: the paper's "w/o 3D-2D refinement" row.
         eval_forward="full",
         score="chamfer",
-        unsupported=("depth", "depth_l1", "depth_grad", "center", "partial_to_full"),
+        unsupported=(*DEPTH_TERMS, "center", "partial_to_full"),
         unsupported_reason="stage completion has no predicted depth: loss weights depth, depth_l1, depth_grad, center and partial_to_full must be 0",
         cached_encodings=True,
     ),
@@ -90,7 +92,7 @@ _ROWS = (
         forward="points",
         eval_forward="points",
         score="chamfer",
-        unsupported=("depth", "depth_l1", "depth_grad", "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full"),
+        unsupported=(*DEPTH_TERMS, "center", "keypoint_chamfer", "delta", "confidence", "partial_to_full"),
         unsupported_reason="stage psgn predicts points only: it supports the chamfer and projection loss weights",
     ),
     Stage(
@@ -101,7 +103,7 @@ _ROWS = (
         forward="gt_partial",
         eval_forward="full",
         score="chamfer",
-        unsupported=("depth", "depth_l1", "depth_grad", "center", "partial_to_full"),
+        unsupported=(*DEPTH_TERMS, "center", "partial_to_full"),
         unsupported_reason="stage pcn has no predicted depth: loss weights depth, depth_l1, depth_grad, center and partial_to_full must be 0",
         completion_kind="pcn",
     ),
@@ -116,7 +118,7 @@ _ROWS = (
         forward="center",
         eval_forward="full",
         score="total",
-        unsupported=("depth", "depth_l1", "depth_grad", "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection", "coverage"),
+        unsupported=(*DEPTH_TERMS, "chamfer", "keypoint_chamfer", "delta", "confidence", "partial_to_full", "projection", "coverage"),
         unsupported_reason="stage center trains the centre head only: it supports the center loss weight",
     ),
     Stage(

@@ -6,12 +6,18 @@ import torch
 from pc_from_image.losses.depth import center_loss, depth_grad_loss, depth_l1_loss, depth_loss
 
 
-def test_depth_loss_matches_loop_and_ignores_outside():
-    torch.manual_seed(0)
-    pred, target = torch.randn(2, 1, 5, 6), torch.randn(2, 1, 5, 6)
-    mask = torch.rand(2, 1, 5, 6) > 0.4
+def _masked_case(seed, shape, keep_above, bad, dtype=torch.float32):
+    """(pred, target, mask, target with ``bad`` outside the mask): random maps of ``shape``."""
+    torch.manual_seed(seed)
+    pred, target = torch.randn(*shape, dtype=dtype), torch.randn(*shape, dtype=dtype)
+    mask = torch.rand(*shape) > keep_above
     target_bad = target.clone()
-    target_bad[~mask] = float("nan")
+    target_bad[~mask] = bad
+    return pred, target, mask, target_bad
+
+
+def test_depth_loss_matches_loop_and_ignores_outside():
+    pred, target, mask, target_bad = _masked_case(0, (2, 1, 5, 6), 0.4, float("nan"))
     total, count = 0.0, 0
     for idx in torch.nonzero(mask).tolist():
         total += (pred[tuple(idx)] - target[tuple(idx)]).item() ** 2
@@ -27,11 +33,7 @@ def test_depth_loss_matches_loop_and_ignores_outside():
 
 
 def test_depth_l1_loss_matches_loop_and_gradient_is_the_sign():
-    torch.manual_seed(1)
-    pred, target = torch.randn(2, 1, 4, 5, dtype=torch.float64), torch.randn(2, 1, 4, 5, dtype=torch.float64)
-    mask = torch.rand(2, 1, 4, 5) > 0.3
-    target_bad = target.clone()
-    target_bad[~mask] = float("inf")
+    pred, target, mask, target_bad = _masked_case(1, (2, 1, 4, 5), 0.3, float("inf"), torch.float64)
     pixels = torch.nonzero(mask).tolist()
     want = sum(abs((pred[tuple(i)] - target[tuple(i)]).item()) for i in pixels) / len(pixels)
     assert math.isclose(depth_l1_loss(pred, target_bad, mask).item(), want, rel_tol=1e-12)
@@ -62,11 +64,7 @@ def _grad_loss_loop(pred, target, mask, scales):
 
 
 def test_depth_grad_loss_matches_loop_and_gradcheck():
-    torch.manual_seed(2)
-    pred, target = torch.randn(2, 1, 9, 11, dtype=torch.float64), torch.randn(2, 1, 9, 11, dtype=torch.float64)
-    mask = torch.rand(2, 1, 9, 11) > 0.3
-    target_bad = target.clone()
-    target_bad[~mask] = float("nan")
+    pred, target, mask, target_bad = _masked_case(2, (2, 1, 9, 11), 0.3, float("nan"), torch.float64)
     for scales in ((1,), (1, 2, 4), (3, 8)):
         want = _grad_loss_loop(pred, target, mask, scales)
         assert math.isclose(depth_grad_loss(pred, target_bad, mask, scales).item(), want, rel_tol=1e-12)
