@@ -65,8 +65,11 @@ def import_(
 
 @app.command("mix")
 def mix(
-    synth: Path = typer.Option(..., "--synth", help="Procedural set (pcfi synth output).", show_default=False),
-    real: Path = typer.Option(..., "--real", help="Real set (pcfi render --meshes output).", show_default=False),
+    synth: list[Path] = typer.Option(..., "--synth", help="Procedural set (pcfi synth output); repeat to pool several.", show_default=False),
+    real: list[Path] = typer.Option(
+        ..., "--real", help="Real set (pcfi render --meshes output); repeat to pool several (e.g. renders with other --seed and the same --split-seed).",
+        show_default=False,
+    ),
     out: Path = typer.Option(..., "--out", help="Folder for the mixed manifest (objects are referenced, not copied).", show_default=False),
     real_share: float = typer.Option(0.5, "--real-share", help="Fraction of each category's objects (per split) taken from the real set."),
     seed: int = typer.Option(0, "--seed", help="Seed of the hash that orders the objects picked."),

@@ -21,6 +21,10 @@ def render(
     views: int = typer.Option(12, "--views", help="Views rendered per model."),
     size: int = typer.Option(128, "--size", help="Rendered image side S in pixels."),
     seed: int = typer.Option(0, "--seed", help="Master seed (cameras, materials, lights, GT samples)."),
+    split_seed: int = typer.Option(
+        None, "--split-seed", help="Seed of the model-id split hash (default: --seed); give the first render's seed to re-render "
+        "the same models with new views and keep each model in its split.", show_default=False,
+    ),
     categories: list[str] = typer.Option(
         None, "--categories", help="Categories to render (repeat or comma-separate); default all 13 present."
     ),
@@ -63,6 +67,7 @@ def render(
             categories=tuple(names),
             gt_points=gt_points,
             camera=dataclasses.replace(base.camera, views=views),
+            split=dataclasses.replace(base.split, seed=split_seed),
         )
         sn = ShapeNetConfig(version=version, split=split, part_split=part_split)
     except ValueError as exc:

@@ -26,6 +26,7 @@ class SplitConfig:
     train: float = 0.8  # fraction of objects in the training split
     val: float = 0.1  # fraction in the validation split; the rest is test
     rule: str = "hash"  # "hash": seeded hash of the object id (stable when N grows); "sorted": per category by index
+    seed: int | None = None  # seed of the "hash" rule; None = the data set's seed (a re-render of the same models with another seed passes the first one's to keep every model's split)
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.train <= 1.0 and 0.0 <= self.val <= 1.0 and self.train + self.val <= 1.0 + 1e-12):

@@ -252,11 +252,13 @@ def hash_unit(seed: int, oid: str) -> float:
 def assign_splits(objects: list[tuple[str, int]], seed: int, cfg: SplitConfig) -> dict[str, str]:
     """Split name for every (category, index): whole objects only, never views.
 
-    rule "hash": train if u < train, val if u < train + val, else test, u = hash_unit(seed, id);
-    an object keeps its split when more objects are added. rule "sorted": per category, objects
+    rule "hash": train if u < train, val if u < train + val, else test, u = hash_unit(seed, id)
+    (cfg.seed in place of seed when it is set); an object keeps its split when more objects are added. rule "sorted": per category, objects
     sorted by index, the first round(train * n) train, the next round(val * n) val, the rest test.
     """
     out: dict[str, str] = {}
+    if cfg.seed is not None:
+        seed = cfg.seed
     if cfg.rule == "hash":
         for cat, idx in objects:
             oid = object_id(cat, idx)

@@ -313,3 +313,52 @@ def dataclasses_replace_views(cfg: SynthConfig, views: int) -> SynthConfig:
     import dataclasses
 
     return dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, views=views))
+
+
+def test_split_seed_keeps_each_model_in_its_split():
+    ids = [f"sh3d-lib-model{i}" for i in range(400)]
+    pinned = SplitConfig(seed=0)
+    assert [model_split(7, m, pinned) for m in ids] == [model_split(0, m, SplitConfig()) for m in ids]
+    assert [model_split(7, m, SplitConfig()) for m in ids] != [model_split(0, m, SplitConfig()) for m in ids]
+    from pc_from_image.data.format import assign_splits
+
+    objects = [("chair", i) for i in range(200)]
+    assert assign_splits(objects, 5, pinned) == assign_splits(objects, 0, SplitConfig())
+
+
+def test_mix_pools_two_renders_of_one_library(library, tmp_path):
+    import json
+
+    base, _ = library
+    cfg = dataclasses_replace_views(SynthConfig(size=32), 2)
+    render_library(base / "lib", tmp_path / "real", cfg)
+    # a second render with new cameras and materials (seed 1) but the first one's split hash
+    result = runner.invoke(app, ["render", "--meshes", str(base / "lib"), "--out", str(tmp_path / "real-s1"), "--views", "2",
+                                 "--size", "32", "--seed", "1", "--split-seed", "0"])
+    assert result.exit_code == 0, result.output
+    first, second = read_manifest(tmp_path / "real"), read_manifest(tmp_path / "real-s1")
+    assert {e["model_id"]: e["split"] for e in first["objects"]} == {e["model_id"]: e["split"] for e in second["objects"]}
+    a = np.load(tmp_path / "real" / first["objects"][0]["file"])
+    b = np.load(tmp_path / "real-s1" / second["objects"][0]["file"])
+    assert not np.array_equal(a["rgb"], b["rgb"])  # other views of the same model
+    synthesize(tmp_path / "synth", SynthConfig(size=32, objects_per_category=6, categories=("chair",), camera=cfg.camera))
+    mix = runner.invoke(app, ["meshes", "mix", "--synth", str(tmp_path / "synth"), "--real", str(tmp_path / "real"),
+                              "--real", str(tmp_path / "real-s1"), "--real-share", "0.5", "--out", str(tmp_path / "mix")])
+    assert mix.exit_code == 0, mix.output
+    mixed = read_manifest(tmp_path / "mix")
+    real_ids = sorted(e["id"] for e in mixed["objects"] if e["mix_source"] == "real")
+    assert real_ids == sorted([f"real:{e['id']}" for e in first["objects"]] + [f"real2:{e['id']}" for e in second["objects"]])
+    assert len({e["file"] for e in mixed["objects"]}) == len(mixed["objects"])
+    per = mixed["mix"]["per_category_source"]
+    assert per["chair"] == {"real": 2, "synth": 2}  # two real chair renders -> two procedural chairs at share 0.5
+    # the same mix from one real set is the first set's part of this one (a larger set extends a smaller mix)
+    single = mix_datasets(tmp_path / "synth", tmp_path / "real", tmp_path / "mix1", MixConfig(real_share=1.0))
+    assert {e["id"] for e in single["objects"]} <= {e["id"] for e in mixed["objects"]}
+    # a render whose split hash put a model elsewhere is refused: its views would leak across splits
+    moved = json.loads((tmp_path / "real-s1" / "manifest.json").read_text())
+    entry = moved["objects"][0]
+    entry["split"] = "test" if entry["split"] != "test" else "train"
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "manifest.json").write_text(json.dumps(moved))
+    with pytest.raises(ValueError, match="--split-seed 0"):
+        mix_datasets(tmp_path / "synth", [tmp_path / "real", tmp_path / "bad"], tmp_path / "mix2")

@@ -91,8 +91,11 @@ class LibraryRenderSummary:
 
 
 def model_split(seed: int, model_id: str, split: SplitConfig) -> str:
-    """train / val / test of one library model (hash of the model id; never of a view)."""
-    u = hash_unit(seed, model_id)
+    """train / val / test of one library model (hash of the model id; never of a view).
+
+    split.seed, when set, replaces seed, so renders with other --seed values keep each model's split.
+    """
+    u = hash_unit(seed if split.seed is None else split.seed, model_id)
     return "train" if u < split.train else ("val" if u < split.train + split.val else "test")
 
 
