@@ -159,3 +159,19 @@ for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val10
 $P export runs/joint10m/last.pt --out runs/joint10m-flip.pt --set depth.flip_test=true
 for d in synth13 real-meshes; do $P evaluate --weights runs/joint10m-flip.pt --data data_out/$d $E --out eval_out/s10-$d; done
 $P export runs/joint10m/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+
+# ---- Session 11 (docs/results.md section 12) ----
+# More views of every library model (new cameras, materials, lights, backgrounds; each model keeps its split) and a mix
+# that keeps nearly every real render beside the fresh procedural shapes of synth600:
+$P render --meshes data_out/meshes --out data_out/real-meshes-s1 --views 12 --size 128 --seed 1 --split-seed 0 -j 2
+$P render --meshes data_out/meshes --out data_out/real-meshes-s2 --views 12 --size 128 --seed 2 --split-seed 0 -j 2
+$P meshes mix --synth data_out/synth600 --real data_out/real-meshes --real data_out/real-meshes-s1 --real data_out/real-meshes-s2 \
+  --real-share 0.25 --out data_out/mixf25
+# The start's per-domain depth error (the release's network without the flip test):
+for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
+  --weights runs/joint10m/last.pt > docs/results/session11/depth_error_start_$d.md; done
+# The depth stage from the release on mixf25, every view also mirrored (two threads):
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixf25 --preset cpu-surface --set depth.width=0.25 \
+  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 12000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
+  --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 100 \
+  --preload lazy --no-progress --seed 0 --mirror --out runs/depth11
