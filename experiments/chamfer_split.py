@@ -9,7 +9,8 @@ mean over GT points of the squared distance to the nearest predicted point (CD =
 eq. 4), and the share of the accuracy term that the worst 10 % of predicted points carry. Then the
 same CD after a GT-free statistical outlier pruning of the prediction: the fraction q of points with
 the largest mean distance to their k nearest predicted neighbours are replaced by copies of randomly
-drawn kept points (the cloud keeps its size). Prints JSON, then a markdown table.
+drawn kept points (the cloud keeps its size). ``--oracle W`` adds W's completion fed the true partial
+cloud and centre. Prints JSON, then a markdown table.
 """
 
 from __future__ import annotations
@@ -54,20 +55,21 @@ def prune(pred: np.ndarray, fraction: float, k: int = 8, seed: int = 0) -> np.nd
     return out
 
 
-def split_rows(weights: str, data: str, split: str, items: int) -> dict[str, float]:
+def split_rows(weights: str, data: str, split: str, items: int, oracle: bool = False) -> dict[str, float]:
+    """One checkpoint's row; oracle: the completion fed the GT partial cloud and centre (pcfi evaluate --depth-source gt)."""
     import torch
     from torch.utils.data import DataLoader, Subset
 
     from pc_from_image.data.dataset import SynthDataset
+    from pc_from_image.evaluation.evaluate import _eval_forward
     from pc_from_image.metrics.normalize import normalize_pair
     from pc_from_image.training.batches import evenly_spaced
     from pc_from_image.training.checkpoint import load_model
     from pc_from_image.training.samples import TrainingSamples
     from pc_from_image.training.stages import StageForward
-    from pc_from_image.evaluation.evaluate import _eval_forward
 
     model, ckpt = load_model(weights, torch.device("cpu"))
-    forward = StageForward(model, ckpt["stage"], _eval_forward(ckpt)).eval()
+    forward = (StageForward(model, "completion") if oracle else StageForward(model, ckpt["stage"], _eval_forward(ckpt))).eval()
     views = SynthDataset(data, split, preload=False, n_points=16384)
     indices = evenly_spaced(len(views), items)
     loader = DataLoader(TrainingSamples(Subset(views, indices), model.config), batch_size=8, shuffle=False)
@@ -98,8 +100,10 @@ def main() -> None:
     ap.add_argument("--split", default="test")
     ap.add_argument("--items", type=int, default=130, help="evenly spaced views")
     ap.add_argument("--weights", action="append", default=[], help="checkpoint (repeat)")
+    ap.add_argument("--oracle", action="append", default=[], help="depth-intermediation checkpoint, also run from the GT partial cloud (repeat)")
     args = ap.parse_args()
     rows = {w: split_rows(w, args.data, args.split, args.items) for w in args.weights}
+    rows.update({f"{w} (GT depth and centre)": split_rows(w, args.data, args.split, args.items, oracle=True) for w in args.oracle})
     print(json.dumps(rows, indent=1))
     cols = ["cd", "accuracy", "completeness", "worst10_share"] + [f"cd_pruned_{q:g}" for q in PRUNE_FRACTIONS]
     print("\n| weights | CD x1000 | accuracy x1000 | completeness x1000 | worst 10 % share of accuracy | "
