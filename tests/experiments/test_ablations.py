@@ -133,3 +133,35 @@ def test_depth_error_of_the_flat_plane_has_no_shape_term_left_but_its_own(tmp_pa
     data = make_eval_data(tmp_path / "data")
     flat = depth_errors(None, str(data), "test", 0)
     assert flat["mae"] > 0 and flat["mae"] == pytest.approx(flat["shape"])  # its median is the truth's
+
+
+def test_chamfer_split_directions_match_a_loop_and_sum_to_the_metric():
+    import numpy as np
+    import torch
+
+    from experiments.chamfer_split import directions, prune
+    from pc_from_image.metrics.chamfer import chamfer_distance
+
+    rng = np.random.default_rng(3)
+    pred, gt = rng.normal(size=(40, 3)), rng.normal(size=(55, 3))
+    d_pred, d_gt = directions(pred, gt)
+    loop_pred = [min(float(((p - g) ** 2).sum()) for g in gt) for p in pred]
+    loop_gt = [min(float(((g - p) ** 2).sum()) for p in pred) for g in gt]
+    assert np.allclose(d_pred, loop_pred) and np.allclose(d_gt, loop_gt)
+    cd = float(chamfer_distance(torch.from_numpy(pred)[None], torch.from_numpy(gt)[None], squared=True)[0])
+    assert cd == pytest.approx(d_pred.mean() + d_gt.mean())
+    # pruning: a far stray is the one replaced, by a copy of a kept point; the size stays
+    cloud = np.vstack([rng.normal(scale=0.1, size=(19, 3)), [[9.0, 9.0, 9.0]]])
+    out = prune(cloud, 0.05, k=4)
+    assert out.shape == cloud.shape and not (out == 9.0).all(axis=1).any()
+    assert np.array_equal(out[:19], cloud[:19]) and any(np.array_equal(out[19], c) for c in cloud[:19])
+
+
+def test_chamfer_split_rows_on_a_tiny_checkpoint(tiny):
+    from experiments.chamfer_split import split_rows
+
+    data, w = tiny
+    row = split_rows(w["joint"], str(data), "test", 3)
+    assert row["views"] == 3 and row["cd"] == pytest.approx(row["accuracy"] + row["completeness"])
+    oracle = split_rows(w["joint"], str(data), "test", 3, oracle=True)
+    assert oracle["views"] == 3 and oracle["cd"] != row["cd"]
