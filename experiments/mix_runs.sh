@@ -170,8 +170,15 @@ $P meshes mix --synth data_out/synth600 --real data_out/real-meshes --real data_
 # The start's per-domain depth error (the release's network without the flip test):
 for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
   --weights runs/joint10m/last.pt > docs/results/session11/depth_error_start_$d.md; done
-# The depth stage from the release on mixf25, every view also mirrored (two threads):
+# Where the Chamfer gap is (docs/results.md section 12a): CD split into accuracy / completeness, the release against PSGN,
+# then the release's completion fed the true depth and centre:
+.venv/bin/python experiments/chamfer_split.py --data data_out/synth13 --split test --items 130 \
+  --weights weights/pcfi-cpu-surface-mix50.pt --weights weights/psgn-cpu-synth13.pt > docs/results/session11/chamfer_split_synth13_test.md
+.venv/bin/python experiments/chamfer_split.py --data data_out/synth13 --split test --items 130 \
+  --oracle weights/pcfi-cpu-surface-mix50.pt > docs/results/session11/chamfer_split_synth13_test_oracle.md
+# The depth stage from the release on mixf25, every view also mirrored (two threads; a first run of it was lost with the
+# machine at step ~7 000; this is the second, on the data made again by the commands above):
 OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixf25 --preset cpu-surface --set depth.width=0.25 \
-  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 12000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
-  --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 100 \
+  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
+  --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 75 \
   --preload lazy --no-progress --seed 0 --mirror --out runs/depth11
