@@ -74,11 +74,15 @@ class DepthIntermediationNet(nn.Module):
         return self
 
     def complete(self, partial: torch.Tensor, valid: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """Completion stage alone: partial (B, P, 3) object frame, valid (B, P) bool or None (all valid)."""
+        """Completion stage alone: partial (B, P, 3) object frame, valid (B, P) bool or None (all valid).
+
+        A cloud with no valid point (a training view whose mask is empty) is completed from the object
+        centre alone: its first point is set to the origin and marked valid."""
         if partial.dim() != 3 or partial.shape[2] != 3:
             raise ValueError(f"partial must be (B, P, 3), got {tuple(partial.shape)}")
         if valid is None:
             valid = torch.ones(partial.shape[:2], dtype=torch.bool, device=partial.device)
+        partial, valid = centre_for_empty(partial, valid)
         if self.config.completion_kind == "pcn":
             return self.completion(partial, valid)
         cc = self.config.completion
@@ -86,3 +90,18 @@ class DepthIntermediationNet(nn.Module):
         out = self.completion(encoding)
         out["encoding"] = encoding
         return out
+
+
+def centre_for_empty(partial: torch.Tensor, valid: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """partial (B, P, 3), valid (B, P) bool -> the same, with the first point of every cloud that has no
+    valid point set to the origin (the object centre) and marked valid; other clouds are untouched.
+
+    Some renders of thin library models show nothing from one camera (docs/data.md); without this one
+    such view stops a joint or completion run in the encoding's nearest-point search."""
+    empty = ~valid.any(dim=1)
+    if not bool(empty.any()):
+        return partial, valid
+    fill = torch.zeros_like(valid)
+    fill[:, 0] = empty
+    partial = torch.where(fill.unsqueeze(-1), torch.zeros((), dtype=partial.dtype, device=partial.device), partial)
+    return partial, valid | fill

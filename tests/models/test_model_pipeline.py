@@ -6,7 +6,7 @@ import torch
 from pc_from_image.config import get_preset
 from pc_from_image.geometry.projection import backproject_object
 from pc_from_image.losses.joint import LossWeights, joint_loss
-from pc_from_image.models.pipeline import DepthIntermediationNet
+from pc_from_image.models.pipeline import DepthIntermediationNet, centre_for_empty
 
 
 def _run(net, batch):
@@ -123,3 +123,22 @@ def test_for_inference_uses_channels_last_and_gives_the_same_outputs(tiny, ellip
         fast = _run(net, ellipsoids)
     for key in ("depth_rel", "center", "points"):
         torch.testing.assert_close(fast[key], ref[key], rtol=1e-4, atol=1e-5)
+
+
+def test_a_view_with_an_empty_mask_is_completed_from_the_centre(tiny, ellipsoids):
+    net = DepthIntermediationNet(tiny).eval()
+    b = ellipsoids
+    partial, valid = backproject_object(b["gt_depth_rel"][:, 0], b["mask"][:, 0] > 0.5, b["K"], b["gt_center"])
+    partial = partial + 0.5  # invalid points off the origin, so the fill must set the coordinate itself
+    valid = valid.clone()
+    valid[1] = False
+    with torch.no_grad():
+        out = net.complete(partial, valid)
+        alone = net.complete(torch.zeros(1, 1, 3))
+        others = net.complete(partial[[0, 2, 3]], valid[[0, 2, 3]])
+    assert torch.equal(out["encoding"][1], alone["encoding"][0])
+    assert torch.allclose(out["points"][[0, 2, 3]], others["points"], atol=1e-6)
+    fixed, fixed_valid = centre_for_empty(partial, valid)
+    assert fixed_valid[1].tolist() == [True] + [False] * (valid.shape[1] - 1)
+    assert torch.equal(fixed[1, 0], torch.zeros(3)) and torch.equal(fixed[1, 1:], partial[1, 1:])
+    assert torch.equal(fixed[[0, 2, 3]], partial[[0, 2, 3]]) and torch.equal(fixed_valid[[0, 2, 3]], valid[[0, 2, 3]])
