@@ -182,3 +182,21 @@ OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixf25 --preset cpu-sur
   --init-from weights/pcfi-cpu-surface-mix50.pt --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
   --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 75 \
   --preload lazy --no-progress --seed 0 --mirror --out runs/depth11
+# Its start on the same val views (no update):
+$P train --stage depth --data data_out/mixf25 --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth11-start
+.venv/bin/python experiments/curves.py --run runs/depth11-start --run runs/depth11 --metric depth_l1 --flat-plane data_out/mixf25 \
+  --out docs/images/curve_depth11.png > docs/results/session11/curve_depth11.md
+for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
+  --weights runs/depth11/best.pt > docs/results/session11/depth_error_d11_$d.md; done
+# The joint fine-tune that realigns the completion (session 6's recipe, two threads). It stopped at step ~380 on a view with
+# an empty mask (fixed in models/pipeline.py, centre_for_empty) and was resumed from its step-321 checkpoint with --resume:
+OMP_NUM_THREADS=2 $P train --stage joint --data data_out/mixf25 --out runs/joint11 --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/depth11/best.pt --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 \
+  --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 0 --val-items 200 --checkpoint-every-s 180 --max-minutes 25 \
+  --preload lazy --no-progress --seed 0   # (+ --resume)
+for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val11-j450-$d --init-from runs/joint11/last.pt; done
+# The release (val better on both domains) and its test scores:
+$P export runs/joint11/last.pt --out runs/joint11-450-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do $P evaluate --weights runs/joint11-450-flip.pt --data data_out/$d $E --out eval_out/s11-450-$d; done
+$P export runs/joint11/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
