@@ -200,3 +200,9 @@ for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val11
 $P export runs/joint11/last.pt --out runs/joint11-450-flip.pt --set depth.flip_test=true
 for d in synth13 real-meshes; do $P evaluate --weights runs/joint11-450-flip.pt --data data_out/$d $E --out eval_out/s11-450-$d; done
 $P export runs/joint11/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+# PSGN on mixf25 from the procedural-only PSGN (weights/psgn-cpu-synth13.pt): first one thread beside the CI run, stopped by
+# SIGTERM at step 266 and resumed with two threads, then at step 443 resumed with its schedule cut to the session (--steps 3600):
+OMP_NUM_THREADS=2 $P train --stage psgn --data data_out/mixf25 --out runs/psgn-mixf25 --preset cpu --init-from weights/psgn-cpu-synth13.pt \
+  --steps 3600 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
+  --max-minutes 35 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0   # (+ --resume)
+for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf25/best.pt --data data_out/$d $E --out eval_out/s11-psgn-$d; done
