@@ -206,3 +206,5 @@ OMP_NUM_THREADS=2 $P train --stage psgn --data data_out/mixf25 --out runs/psgn-m
   --steps 3600 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
   --max-minutes 35 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0   # (+ --resume)
 for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf25/best.pt --data data_out/$d $E --out eval_out/s11-psgn-$d; done
+# The views of mixf25 whose mask has fewer than 20 pixels (docs/data.md):
+.venv/bin/python experiments/empty_views.py --data data_out/mixf25 --min-pixels 20 > docs/results/session11/empty_views_mixf25.json

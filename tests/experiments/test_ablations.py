@@ -165,3 +165,23 @@ def test_chamfer_split_rows_on_a_tiny_checkpoint(tiny):
     assert row["views"] == 3 and row["cd"] == pytest.approx(row["accuracy"] + row["completeness"])
     oracle = split_rows(w["joint"], str(data), "test", 3, oracle=True)
     assert oracle["views"] == 3 and oracle["cd"] != row["cd"]
+
+
+def test_empty_views_lists_the_views_below_the_threshold_like_a_loop(tiny):
+    import numpy as np
+
+    from empty_views import small_views
+    from pc_from_image.data.dataset import SynthDataset
+
+    data, _ = tiny
+    counts = {}
+    for split in ("train", "val", "test"):
+        ds = SynthDataset(data, split, preload=False)
+        for i in range(len(ds)):
+            o, v = ds.locate(i)
+            counts[(ds.objects[o]["id"], split, v)] = int(ds[i]["mask"].sum())
+    threshold = int(np.median(list(counts.values()))) + 1
+    want = sorted((k[0], k[1], k[2], n) for k, n in counts.items() if n < threshold)
+    got = sorted(small_views(Path(data), threshold))
+    assert got == want and 0 < len(got) < len(counts)
+    assert small_views(Path(data), 0) == []
