@@ -208,3 +208,34 @@ OMP_NUM_THREADS=2 $P train --stage psgn --data data_out/mixf25 --out runs/psgn-m
 for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf25/best.pt --data data_out/$d $E --out eval_out/s11-psgn-$d; done
 # The views of mixf25 whose mask has fewer than 20 pixels (docs/data.md):
 .venv/bin/python experiments/empty_views.py --data data_out/mixf25 --min-pixels 20 > docs/results/session11/empty_views_mixf25.json
+
+# ---- Session 11, third try (docs/results.md section 12e) ----
+# The data again on a new machine, and twice the procedural objects (objects 0-599 of every category are synth600's,
+# same hash split; 600-1199 are new), mixed with the three real-mesh renders:
+#   pcfi synth --out data_out/synth13 -n 200 --views 12 --size 128 --seed 0 -j 2; pcfi meshes import --out data_out/meshes
+#   pcfi render ... (the three renders above)
+$P synth --out data_out/synth1200 -n 1200 --views 12 --size 128 --seed 0 -j 2
+$P meshes mix --synth data_out/synth1200 --real data_out/real-meshes --real data_out/real-meshes-s1 --real data_out/real-meshes-s2 \
+  --real-share 0.25 --out data_out/mixf12
+# The depth stage from the first session-11 release on mixf12, as runs/depth11 (two threads, stopped by --max-minutes 62
+# at step 9 699), its start on the same val views, the curve and the per-domain error:
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 \
+  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
+  --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 62 \
+  --preload lazy --no-progress --seed 0 --mirror --out runs/depth12
+$P train --stage depth --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth12-start
+.venv/bin/python experiments/curves.py --run runs/depth12-start --run runs/depth12 --metric depth_l1 --flat-plane data_out/mixf12 \
+  --out docs/images/curve_depth12.png > docs/results/session11/curve_depth12.md
+$P export weights/pcfi-cpu-surface-mix50.pt --out runs/rel11-noflip.pt --set depth.flip_test=false   # the start, no flip test
+for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
+  --weights runs/rel11-noflip.pt --weights runs/depth12/best.pt > docs/results/session11/depth_error_d12_$d.md; done
+# The joint fine-tune (two threads, 16 min), the val check, test and the release:
+OMP_NUM_THREADS=2 $P train --stage joint --data data_out/mixf12 --out runs/joint12 --preset cpu-surface --set depth.width=0.25 \
+  --init-from runs/depth12/best.pt --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 \
+  --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 0 --val-items 200 --checkpoint-every-s 180 --max-minutes 25 \
+  --preload lazy --no-progress --seed 0
+for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val12-j450-$d --init-from runs/joint12/last.pt; done
+$P export runs/joint12/last.pt --out runs/joint12-450-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do $P evaluate --weights runs/joint12-450-flip.pt --data data_out/$d $E --out eval_out/s12-450-$d; done
+$P export runs/joint12/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
