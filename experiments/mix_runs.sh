@@ -239,3 +239,8 @@ for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val12
 $P export runs/joint12/last.pt --out runs/joint12-450-flip.pt --set depth.flip_test=true
 for d in synth13 real-meshes; do $P evaluate --weights runs/joint12-450-flip.pt --data data_out/$d $E --out eval_out/s12-450-$d; done
 $P export runs/joint12/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+# PSGN on the same data, from the procedural-only PSGN (two threads, 33 min), and its test scores:
+OMP_NUM_THREADS=2 $P train --stage psgn --data data_out/mixf12 --out runs/psgn-mixf12 --preset cpu --init-from weights/psgn-cpu-synth13.pt \
+  --steps 3000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
+  --max-minutes 36 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0
+for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf12/best.pt --data data_out/$d $E --out eval_out/s12-psgn-$d; done
