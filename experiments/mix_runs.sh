@@ -178,10 +178,10 @@ for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --d
   --oracle weights/pcfi-cpu-surface-mix50.pt > docs/results/session11/chamfer_split_synth13_test_oracle.md
 # The depth stage from the release on mixf25, every view also mirrored (two threads; a first run of it was lost with the
 # machine at step ~7 000; this is the second, on the data made again by the commands above):
-OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixf25 --preset cpu-surface --set depth.width=0.25 \
-  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
-  --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 75 \
-  --preload lazy --no-progress --seed 0 --mirror --out runs/depth11
+D11="--stage depth --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt --steps 10000
+   --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260 --weight depth=0
+   --weight depth_l1=1 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0 --mirror"
+OMP_NUM_THREADS=2 $P train $D11 --data data_out/mixf25 --max-minutes 75 --out runs/depth11
 # Its start on the same val views (no update):
 $P train --stage depth --data data_out/mixf25 --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt \
   --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth11-start
@@ -191,10 +191,10 @@ for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --d
   --weights runs/depth11/best.pt > docs/results/session11/depth_error_d11_$d.md; done
 # The joint fine-tune that realigns the completion (session 6's recipe, two threads). It stopped at step ~380 on a view with
 # an empty mask (fixed in models/pipeline.py, centre_for_empty) and was resumed from its step-321 checkpoint with --resume:
-OMP_NUM_THREADS=2 $P train --stage joint --data data_out/mixf25 --out runs/joint11 --preset cpu-surface --set depth.width=0.25 \
-  --init-from runs/depth11/best.pt --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 \
-  --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 0 --val-items 200 --checkpoint-every-s 180 --max-minutes 25 \
-  --preload lazy --no-progress --seed 0   # (+ --resume)
+J11="--stage joint --preset cpu-surface --set depth.width=0.25 --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine
+   --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 0 --val-items 200
+   --checkpoint-every-s 180 --max-minutes 25 --preload lazy --no-progress --seed 0"
+OMP_NUM_THREADS=2 $P train $J11 --data data_out/mixf25 --out runs/joint11 --init-from runs/depth11/best.pt   # (+ --resume)
 for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val11-j450-$d --init-from runs/joint11/last.pt; done
 # The release (val better on both domains) and its test scores:
 $P export runs/joint11/last.pt --out runs/joint11-450-flip.pt --set depth.flip_test=true
@@ -202,9 +202,9 @@ for d in synth13 real-meshes; do $P evaluate --weights runs/joint11-450-flip.pt 
 $P export runs/joint11/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
 # PSGN on mixf25 from the procedural-only PSGN (weights/psgn-cpu-synth13.pt): first one thread beside the CI run, stopped by
 # SIGTERM at step 266 and resumed with two threads, then at step 443 resumed with its schedule cut to the session (--steps 3600):
-OMP_NUM_THREADS=2 $P train --stage psgn --data data_out/mixf25 --out runs/psgn-mixf25 --preset cpu --init-from weights/psgn-cpu-synth13.pt \
-  --steps 3600 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
-  --max-minutes 35 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0   # (+ --resume)
+S11="--stage psgn --preset cpu --init-from weights/psgn-cpu-synth13.pt --batch-size 8 --lr 1e-4 --lr-schedule cosine
+   --warmup-steps 100 --eval-every 1000 --val-items 200 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0"
+OMP_NUM_THREADS=2 $P train $S11 --data data_out/mixf25 --out runs/psgn-mixf25 --steps 3600 --max-minutes 35   # (+ --resume)
 for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf25/best.pt --data data_out/$d $E --out eval_out/s11-psgn-$d; done
 # The views of mixf25 whose mask has fewer than 20 pixels (docs/data.md):
 .venv/bin/python experiments/empty_views.py --data data_out/mixf25 --min-pixels 20 > docs/results/session11/empty_views_mixf25.json
@@ -219,10 +219,7 @@ $P meshes mix --synth data_out/synth1200 --real data_out/real-meshes --real data
   --real-share 0.25 --out data_out/mixf12
 # The depth stage from the first session-11 release on mixf12, as runs/depth11 (two threads, stopped by --max-minutes 62
 # at step 9 699), its start on the same val views, the curve and the per-domain error:
-OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 \
-  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 \
-  --eval-every 1000 --val-items 260 --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 62 \
-  --preload lazy --no-progress --seed 0 --mirror --out runs/depth12
+OMP_NUM_THREADS=2 $P train $D11 --data data_out/mixf12 --max-minutes 62 --out runs/depth12
 $P train --stage depth --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --init-from weights/pcfi-cpu-surface-mix50.pt \
   --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth12-start
 .venv/bin/python experiments/curves.py --run runs/depth12-start --run runs/depth12 --metric depth_l1 --flat-plane data_out/mixf12 \
@@ -231,16 +228,11 @@ $P export weights/pcfi-cpu-surface-mix50.pt --out runs/rel11-noflip.pt --set dep
 for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
   --weights runs/rel11-noflip.pt --weights runs/depth12/best.pt > docs/results/session11/depth_error_d12_$d.md; done
 # The joint fine-tune (two threads, 16 min), the val check, test and the release:
-OMP_NUM_THREADS=2 $P train --stage joint --data data_out/mixf12 --out runs/joint12 --preset cpu-surface --set depth.width=0.25 \
-  --init-from runs/depth12/best.pt --steps 450 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 \
-  --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 0 --val-items 200 --checkpoint-every-s 180 --max-minutes 25 \
-  --preload lazy --no-progress --seed 0
+OMP_NUM_THREADS=2 $P train $J11 --data data_out/mixf12 --out runs/joint12 --init-from runs/depth12/best.pt
 for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val12-j450-$d --init-from runs/joint12/last.pt; done
 $P export runs/joint12/last.pt --out runs/joint12-450-flip.pt --set depth.flip_test=true
 for d in synth13 real-meshes; do $P evaluate --weights runs/joint12-450-flip.pt --data data_out/$d $E --out eval_out/s12-450-$d; done
 $P export runs/joint12/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
 # PSGN on the same data, from the procedural-only PSGN (two threads, 33 min), and its test scores:
-OMP_NUM_THREADS=2 $P train --stage psgn --data data_out/mixf12 --out runs/psgn-mixf12 --preset cpu --init-from weights/psgn-cpu-synth13.pt \
-  --steps 3000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 \
-  --max-minutes 36 --checkpoint-every-s 180 --preload lazy --no-progress --seed 0
+OMP_NUM_THREADS=2 $P train $S11 --data data_out/mixf12 --out runs/psgn-mixf12 --steps 3000 --max-minutes 36
 for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf12/best.pt --data data_out/$d $E --out eval_out/s12-psgn-$d; done
