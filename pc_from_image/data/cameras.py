@@ -33,6 +33,8 @@ class CameraConfig:
     fov_range_deg: tuple[float, float] = (48.0, 58.0)  # horizontal (= vertical, square image) field of view
     look_at_jitter: float = 0.05  # the camera looks at a point uniform in a ball of this radius (radii) around the centre
     require_fit: bool = True  # reject ranges for which the bounding sphere could leave the frame
+    min_mask_pixels: int = 20  # a view whose silhouette has fewer pixels gets a new camera from these ranges (thin models seen edge-on); 0 = keep every draw
+    max_redraws: int = 10  # new cameras tried for such a view; the one with the largest silhouette is kept
 
     def __post_init__(self) -> None:
         if self.views < 1:
@@ -47,6 +49,8 @@ class CameraConfig:
         fov_lo, fov_hi = self.fov_range_deg
         if fov_lo <= 1.0 or fov_hi >= 170.0:
             raise ValueError(f"fov_range_deg must lie inside (1, 170), got {self.fov_range_deg}")
+        if self.min_mask_pixels < 0 or self.max_redraws < 0:
+            raise ValueError(f"min_mask_pixels and max_redraws must be >= 0, got {self.min_mask_pixels} and {self.max_redraws}")
         if self.look_at_jitter < 0:
             raise ValueError(f"look_at_jitter must be >= 0, got {self.look_at_jitter}")
         d_lo = self.distance_range[0]

@@ -80,6 +80,9 @@ class SynthConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> "SynthConfig":
+        if isinstance(data, dict) and isinstance(data.get("camera"), dict) and "min_mask_pixels" not in data["camera"]:
+            # A manifest from before camera redraws: its views were kept as drawn.
+            data = {**data, "camera": {**data["camera"], "min_mask_pixels": 0}}
         return _from_dict(cls, data)
 
 

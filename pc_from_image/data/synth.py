@@ -10,6 +10,7 @@ objects are skipped on a re-run (files appear atomically, so a file present is c
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses
 import multiprocessing
 import platform
 import time
@@ -21,7 +22,7 @@ from typing import Callable
 import numpy as np
 
 from pc_from_image import __version__
-from pc_from_image.data.cameras import crop_to_object, sample_views
+from pc_from_image.data.cameras import ViewCamera, crop_to_object, sample_views
 from pc_from_image.data.config import SPLITS, SynthConfig
 from pc_from_image.data.format import (
     FORMAT_NAME,
@@ -37,7 +38,7 @@ from pc_from_image.data.format import (
     write_object,
 )
 from pc_from_image.data.gt import sample_surface_points
-from pc_from_image.data.render import MeshRenderer, sample_appearance, sample_background, sample_light
+from pc_from_image.data.render import MeshRenderer, RenderedView, sample_appearance, sample_background, sample_light
 
 ShapeFn = Callable[[str, int, int], object]
 """generate_shape(category, index, seed) -> an object with .mesh, .part_ids, .part_names, .variant
@@ -63,6 +64,25 @@ def object_seed_sequence(seed: int, category: str, index: int) -> np.random.Seed
     return np.random.SeedSequence([int(seed), zlib.crc32(category.encode()), int(index)])
 
 
+def render_with_redraws(
+    render: Callable[[ViewCamera], RenderedView], camera: ViewCamera, draw_camera: Callable[[], ViewCamera], min_pixels: int, redraws: int
+) -> tuple[ViewCamera, RenderedView]:
+    """Render ``camera``; while the silhouette has fewer than ``min_pixels`` pixels, render a new
+    ``draw_camera()`` (at most ``redraws`` times). Returns the first view that has enough, else the one
+    with the largest silhouette (the first of equals), with its camera. A thin model seen edge-on
+    shows (almost) nothing: such a view teaches the depth network nothing and gives the completion
+    no visible point."""
+    best_cam, best = camera, render(camera)
+    tries = 0
+    while int(best.mask.sum()) < min_pixels and tries < redraws:
+        cam = draw_camera()
+        out = render(cam)
+        tries += 1
+        if int(out.mask.sum()) > int(best.mask.sum()):
+            best_cam, best = cam, out
+    return best_cam, best
+
+
 def render_object(category: str, index: int, cfg: SynthConfig, shape_fn: ShapeFn | None = None) -> ObjectRecord:
     """Generate, render (cfg.camera.views views) and sample one object."""
     shape = (shape_fn or _default_shape_fn)(category, index, cfg.seed)
@@ -76,11 +96,19 @@ def render_object(category: str, index: int, cfg: SynthConfig, shape_fn: ShapeFn
     part_ids = np.asarray(shape.part_ids)
     part_names = list(getattr(shape, "part_names", []))
     n_parts = max(len(part_names), int(part_ids.max()) + 1 if len(part_ids) else 1)
-    cam_ss, app_ss, view_ss, gt_ss = object_seed_sequence(cfg.seed, category, index).spawn(4)
-    cameras = sample_views(cfg.camera, cfg.size, np.random.default_rng(cam_ss))
-    if cfg.crop_margin is not None:
-        vertices = np.asarray(mesh.vertices)
-        cameras = [crop_to_object(cam, vertices, cfg.size, cfg.crop_margin) for cam in cameras]
+    # The fifth stream (redraws) leaves the first four, and so every kept view, as before it existed.
+    cam_ss, app_ss, view_ss, gt_ss, redraw_ss = object_seed_sequence(cfg.seed, category, index).spawn(5)
+    vertices = np.asarray(mesh.vertices)
+
+    def framed(cam: ViewCamera) -> ViewCamera:
+        return cam if cfg.crop_margin is None else crop_to_object(cam, vertices, cfg.size, cfg.crop_margin)
+
+    cameras = [framed(cam) for cam in sample_views(cfg.camera, cfg.size, np.random.default_rng(cam_ss))]
+    redraw_rng = np.random.default_rng(redraw_ss)
+    one_view = dataclasses.replace(cfg.camera, views=1)
+
+    def draw_camera() -> ViewCamera:
+        return framed(sample_views(one_view, cfg.size, redraw_rng)[0])
     appearance = sample_appearance(n_parts, cfg.render, np.random.default_rng(app_ss))
     view_rng = np.random.default_rng(view_ss)
     # a shape with its own materials (a library mesh) is shown as it is, not in random colours
@@ -94,7 +122,10 @@ def render_object(category: str, index: int, cfg: SynthConfig, shape_fn: ShapeFn
     for i, cam in enumerate(cameras):
         light[i] = sample_light(cfg.render, view_rng)
         kind, background = sample_background(cfg.render, s, view_rng)
-        out = renderer.render(cam, appearance, light[i], background, kind)
+        cameras[i], out = render_with_redraws(
+            lambda c: renderer.render(c, appearance, light[i], background, kind), cam, draw_camera,
+            cfg.camera.min_mask_pixels, cfg.camera.max_redraws,
+        )
         rgb[i], depth[i], mask[i] = out.rgb, out.depth, out.mask
         kinds.append(kind)
     points, point_parts = sample_surface_points(mesh, cfg.gt_points, np.random.default_rng(gt_ss), part_ids)

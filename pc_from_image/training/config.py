@@ -40,6 +40,7 @@ class TrainConfig(RunConfig):
     val_items: int = 0  # validate on the first this many val items; 0 = the whole val split
     preload: str = "memory"  # memory (decode all now) | memmap (decode once to DATA/cache) | lazy
     mirror: bool = False  # train on every view and on its left-right mirror image (an epoch is twice as long; training.samples.mirror_sample)
+    color_jitter: float = 0.0  # strength of the random photometric change of every train image (training.augment; 0 = off, 1 = the listed ranges, at most 2)
     completion_cache: str = ""  # stage completion: folder of cached GT-partial encodings and grid targets (built on first use); "" = compute per step
     cache_views: int = 0  # views per train object the completion cache holds, evenly spaced (0 = all)
     cache_depth_from: str = ""  # checkpoint whose frozen depth network makes the cached partial clouds; "" = ground-truth depth
@@ -79,6 +80,10 @@ class TrainConfig(RunConfig):
             raise ValueError(f"completion_cache is for stage {cached} (cached GT partial clouds), not {self.stage!r}")
         if self.mirror and self.completion_cache:
             raise ValueError("mirror works on rendered views; a completion_cache holds encoded partial clouds, so give one or the other")
+        if not 0.0 <= float(self.color_jitter) <= 2.0:
+            raise ValueError(f"color_jitter must be in [0, 2] (0 = off), got {self.color_jitter}")
+        if self.color_jitter and self.completion_cache:
+            raise ValueError("color_jitter changes rendered images; a completion_cache holds encoded partial clouds, so give one or the other")
         if self.cache_depth_from and not self.completion_cache:
             raise ValueError("cache_depth_from names the depth network of a completion cache; give completion_cache too")
         if self.cache_views < 0:

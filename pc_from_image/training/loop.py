@@ -248,7 +248,7 @@ class Trainer:
         if cfg.completion_cache:
             self.train_set, val_set = self._cached_completion_sets()
         else:
-            self.train_set = labelled_samples(cfg.data_spec(), "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points, cfg.mirror)
+            self.train_set = labelled_samples(cfg.data_spec(), "train", self.model_cfg, self.weights, cats, preload, cfg.gt_points, cfg.mirror, cfg.color_jitter)
             val_set = labelled_samples(cfg.data_spec(), "val", self.model_cfg, self.weights, cats, preload, cfg.gt_points)
         picked = evenly_spaced(len(val_set), cfg.val_items)
         self.val_count = len(picked)

@@ -16,7 +16,9 @@ For every view of ``SynthDataset`` (S_data x S_data) this yields, at the network
 
 With ``mirror`` the set holds every view twice, the second time mirrored left-right
 (``mirror_sample``): an epoch is twice as long and every view is seen both ways, in an order
-the seeded sampler fixes (so a resumed run goes on exactly).
+the seeded sampler fixes (so a resumed run goes on exactly). With ``color_jitter`` > 0 every
+image gets a random photometric change first (training.augment; the pixels only, never the
+geometry), drawn from the global torch generator that checkpoints capture.
 
 When S_data != S the image is resized with OpenCV "area"/"linear", mask and depth with exact
 nearest neighbour (so a depth value always comes with its own mask bit), and K and the centre
@@ -97,7 +99,8 @@ class TrainingSamples(Dataset):
     model_cfg decides S and the normalisation; with_silhouette_dt adds the distance field L_p needs
     and grid_targets_k > 0 the grid-head targets on a k^3 grid (both computed here, so DataLoader
     workers do it off the training process). mirror: every view also as its mirror image (items
-    len(views) + i = ``mirror_sample`` of item i).
+    len(views) + i = ``mirror_sample`` of item i). color_jitter: strength of the random photometric
+    change of every image (training.augment.photometric_jitter; 0 = none).
     """
 
     def __init__(
@@ -109,9 +112,11 @@ class TrainingSamples(Dataset):
         confidence_sigma: float | None = None,
         confidence_rule: str = "gaussian",
         mirror: bool = False,
+        color_jitter: float = 0.0,
     ) -> None:
         self.views = views
         self.mirror = mirror
+        self.color_jitter = color_jitter
         self.grid_targets_k = grid_targets_k
         self.confidence_sigma = confidence_sigma
         self.confidence_rule = confidence_rule
@@ -141,6 +146,10 @@ class TrainingSamples(Dataset):
             depth = torch.from_numpy(dep)[None]
             K = torch.from_numpy(k_vec.astype(np.float32))
             center = torch.from_numpy(c.astype(np.float32))
+        if self.color_jitter:
+            from pc_from_image.training.augment import photometric_jitter
+
+            image = photometric_jitter(image, self.color_jitter)
         out = {
             "image": (image - self.mean) / self.std,
             "mask": mask,
@@ -171,11 +180,12 @@ PRELOAD = {"memory": True, "memmap": "memmap", "lazy": False}
 
 def labelled_samples(
     data: DataSpec | str | Path, split: str, model_cfg: ModelConfig, weights: LossWeights, categories: list[str] | None, preload: Any, gt_points: int,
-    mirror: bool = False,
+    mirror: bool = False, color_jitter: float = 0.0,
 ) -> TrainingSamples:
     """One split of a labelled data set (its kind's ``rendered`` opener, data.sources; a bare path is a
     `pcfi synth` set) as network inputs + the targets ``weights`` need (the silhouette distance for
-    L_p, the grid-head targets for delta / confidence); mirror: each view also mirrored (TrainingSamples)."""
+    L_p, the grid-head targets for delta / confidence); mirror: each view also mirrored, color_jitter: the
+    photometric augmentation's strength (TrainingSamples)."""
     spec = data if isinstance(data, DataSpec) else DataSpec(bare_kind(), Path(data))
     views = spec.open(RENDERED, split, categories=categories, preload=preload, n_points=gt_points)
     return TrainingSamples(
@@ -186,6 +196,7 @@ def labelled_samples(
         confidence_sigma=weights.confidence_sigma,
         confidence_rule=weights.confidence_target,
         mirror=mirror,
+        color_jitter=color_jitter,
     )
 
 

@@ -1,4 +1,5 @@
-"""--resume continues exactly: 2 + 2 resumed steps equal 4 steps in one run, bit for bit."""
+"""--resume continues exactly: 2 + 2 resumed steps equal 4 steps in one run, bit for bit (random
+photometric augmentation on, so its draws resume too)."""
 
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ def runs(tiny_data, tiny_overrides, tmp_path_factory):
     """Joint stage: one run of 4 steps, and a run of 2 steps resumed to 4 (3 batches per epoch:
     the resume lands mid-epoch and the run crosses an epoch boundary)."""
     root = tmp_path_factory.mktemp("resume")
-    common = dict(stage="joint", data=str(tiny_data), overrides=tiny_overrides, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False)
+    common = dict(stage="joint", data=str(tiny_data), overrides=tiny_overrides, batch_size=2, seed=7, lr=1e-3, eval_every=0, progress=False,
+                  color_jitter=1.0)
     full = train(TrainConfig(out=str(root / "full"), steps=4, **common))
     first = train(TrainConfig(out=str(root / "split"), steps=2, **common))
     after_first = load_checkpoint(root / "split" / "last.pt")
