@@ -185,3 +185,20 @@ def test_empty_views_lists_the_views_below_the_threshold_like_a_loop(tiny):
     got = sorted(small_views(Path(data), threshold))
     assert got == want and 0 < len(got) < len(counts)
     assert small_views(Path(data), 0) == []
+
+
+def test_empty_views_rerender_gives_the_stored_masks_back_and_redraws_only_small_views(tiny):
+    import numpy as np
+
+    from empty_views import rerender, small_views
+
+    data, _ = tiny
+    everything = small_views(Path(data), 10**6)
+    threshold = int(np.median([v[3] for v in everything])) + 1
+    small = small_views(Path(data), threshold)
+    objects = rerender(Path(data), small, Path("/nonexistent-library"), threshold)
+    assert objects and all(o["same"] for o in objects)
+    for o in objects:
+        for before, after in zip(o["stored"], o["redrawn"]):
+            assert after == before if before >= threshold else after >= before
+    assert any(a > b for o in objects for b, a in zip(o["stored"], o["redrawn"]))
