@@ -6,7 +6,9 @@
 On ``--items`` evenly spaced views of the split (default val, eval mode), pooled over all masked
 pixels: MAE = mean |pred - gt| of the relative depth (radii); shape = the same after subtracting
 each view's median from the prediction and from the ground truth (what is left once the offset
-along the ray is right); the first row is a plane at each view's true median (the reference a
+along the ray is right); offset = after the best offset per view (the median of gt - pred, the L1
+optimum); scale+offset = after the least-squares scale and offset per view (what a scale- and
+shift-invariant target would leave); the first row is a plane at each view's true median (the reference a
 depth network has to beat). Prints JSON, then a markdown table.
 """
 
@@ -21,8 +23,20 @@ if __package__ in (None, ""):
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 
+def aligned_errors(pred, gt) -> tuple[float, float]:
+    """Summed |error| of one view after the best offset (median of gt - pred) and after the least-squares
+    scale and offset: pred, gt (M,) float64 tensors -> (offset sum, scale+offset sum)."""
+    import torch
+
+    r = gt - pred
+    offset = float((r - r.median()).abs().sum())
+    A = torch.stack([pred, torch.ones_like(pred)], dim=1)
+    fit = A @ torch.linalg.lstsq(A, gt[:, None]).solution
+    return offset, float((fit[:, 0] - gt).abs().sum())
+
+
 def depth_errors(weights: str | None, data: str, split: str, items: int) -> dict[str, float]:
-    """{"mae", "shape"} pooled over the picked views; weights None = the median flat plane."""
+    """{"mae", "shape", "offset", "scale_offset"} pooled over the picked views; weights None = the median flat plane."""
     import torch
 
     from pc_from_image.config import get_preset
@@ -38,7 +52,7 @@ def depth_errors(weights: str | None, data: str, split: str, items: int) -> dict
         model.eval()
         cfg = model.config
     samples = TrainingSamples(SynthDataset(data, split, preload=False, n_points=1), cfg)
-    mae = shape = 0.0
+    mae = shape = offset = scale_offset = 0.0
     count = 0
     with torch.no_grad():
         for i in evenly_spaced(len(samples), items):
@@ -51,8 +65,12 @@ def depth_errors(weights: str | None, data: str, split: str, items: int) -> dict
                 pred = model.depth_net(item["image"][None], item["mask"][None])[0][0, 0][m].double()
             mae += float((pred - gt).abs().sum())
             shape += float(((pred - pred.median()) - (gt - gt.median())).abs().sum())
+            o, so = aligned_errors(pred, gt)
+            offset += o
+            scale_offset += so
             count += int(m.sum())
-    return {"mae": mae / max(count, 1), "shape": shape / max(count, 1)}
+    n = max(count, 1)
+    return {"mae": mae / n, "shape": shape / n, "offset": offset / n, "scale_offset": scale_offset / n}
 
 
 def main() -> None:
@@ -66,9 +84,9 @@ def main() -> None:
     for w in args.weights:
         rows[w] = depth_errors(w, args.data, args.split, args.items)
     print(json.dumps(rows, indent=1))
-    print("\n| depth | MAE | shape error (medians aligned) |\n|---|---:|---:|")
+    print("\n| depth | MAE | shape error (medians aligned) | best offset | least-squares scale + offset |\n|---|---:|---:|---:|---:|")
     for name, r in rows.items():
-        print(f"| {name} | {r['mae']:.4f} | {r['shape']:.4f} |")
+        print(f"| {name} | {r['mae']:.4f} | {r['shape']:.4f} | {r['offset']:.4f} | {r['scale_offset']:.4f} |")
 
 
 if __name__ == "__main__":

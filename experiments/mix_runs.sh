@@ -236,3 +236,16 @@ $P export runs/joint12/last.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
 # PSGN on the same data, from the procedural-only PSGN (two threads, 33 min), and its test scores:
 OMP_NUM_THREADS=2 $P train $S11 --data data_out/mixf12 --out runs/psgn-mixf12 --steps 3000 --max-minutes 36
 for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixf12/best.pt --data data_out/$d $E --out eval_out/s12-psgn-$d; done
+
+# ---- Session 12 (docs/results.md section 13) ----
+# The depth stage from session 11's depth run at a lower restart rate, a new data order (seed 1), and the same with the
+# photometric augmentation (--color-jitter 1): two runs side by side, one thread each, same schedule:
+D12="--stage depth --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --init-from runs/depth12/best.pt
+   --steps 9000 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260
+   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 80 --preload lazy --no-progress --seed 1 --mirror"
+OMP_NUM_THREADS=1 $P train $D12 --out runs/depth13a &
+OMP_NUM_THREADS=1 $P train $D12 --color-jitter 1.0 --out runs/depth13b &
+wait
+# The views under 20 mask pixels of the three real-mesh renders, rendered again as stored and with camera redraws:
+for d in real-meshes real-meshes-s1 real-meshes-s2; do .venv/bin/python experiments/empty_views.py --data data_out/$d --min-pixels 20 \
+  --rerender data_out/meshes > docs/results/session12/redraws_$d.json; done

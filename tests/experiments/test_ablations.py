@@ -202,3 +202,20 @@ def test_empty_views_rerender_gives_the_stored_masks_back_and_redraws_only_small
         for before, after in zip(o["stored"], o["redrawn"]):
             assert after == before if before >= threshold else after >= before
     assert any(a > b for o in objects for b, a in zip(o["stored"], o["redrawn"]))
+
+
+def test_depth_error_alignments_are_optimal_against_a_search():
+    import numpy as np
+    import torch
+
+    from experiments.depth_error import aligned_errors
+
+    rng = np.random.default_rng(5)
+    gt = torch.tensor(rng.normal(size=31))
+    pred = torch.tensor(0.6 * gt.numpy() + 0.3 + rng.normal(scale=0.2, size=31))
+    offset, scale_offset = aligned_errors(pred, gt)
+    searched = min(float((gt - pred - c).abs().sum()) for c in np.linspace(-2, 2, 4001))
+    assert offset <= searched + 1e-9 and offset == pytest.approx(searched, abs=1e-2)
+    a, b = np.polyfit(pred.numpy(), gt.numpy(), 1)
+    assert scale_offset == pytest.approx(float(np.abs(a * pred.numpy() + b - gt.numpy()).sum()))
+    assert aligned_errors(gt, gt)[0] == pytest.approx(0.0) and aligned_errors(2 * gt - 1, gt)[1] == pytest.approx(0.0, abs=1e-9)
