@@ -249,3 +249,19 @@ wait
 # The views under 20 mask pixels of the three real-mesh renders, rendered again as stored and with camera redraws:
 for d in real-meshes real-meshes-s1 real-meshes-s2; do .venv/bin/python experiments/empty_views.py --data data_out/$d --min-pixels 20 \
   --rerender data_out/meshes > docs/results/session12/redraws_$d.json; done
+# depth13b was stopped by SIGTERM at step 3 378 and depth13a (SIGTERM at step 3 761) resumed with two threads:
+OMP_NUM_THREADS=2 $P train $D12 --out runs/depth13a --resume
+for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
+  --weights runs/depth12/best.pt --weights runs/depth13a/best.pt --weights runs/depth13b/best.pt > docs/results/session12/depth_error_d13_$d.md; done
+.venv/bin/python experiments/curves.py --run runs/depth13a --run runs/depth13b --metric depth_l1 --flat-plane data_out/mixf12 \
+  --out docs/images/curve_depth13.png > docs/results/session12/curve_depth13.md
+# The joint stage three times as long (two threads, 39 min; best.pt = step 900 on the run's val Chamfer), its val check,
+# the release and its test scores:
+J12="--stage joint --preset cpu-surface --set depth.width=0.25 --steps 1350 --batch-size 8 --lr 5e-5 --lr-schedule cosine
+   --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 450 --val-items 200
+   --checkpoint-every-s 180 --max-minutes 52 --preload lazy --no-progress --seed 0"
+OMP_NUM_THREADS=2 $P train $J12 --data data_out/mixf12 --out runs/joint13 --init-from runs/depth13a/best.pt
+for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val13-$d --init-from runs/joint13/best.pt; done
+$P export runs/joint13/best.pt --out runs/joint13-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do $P evaluate --weights runs/joint13-flip.pt --data data_out/$d $E --out eval_out/s13-$d; done
+$P export runs/joint13/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
