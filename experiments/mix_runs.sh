@@ -265,3 +265,8 @@ for d in synth13 real-meshes; do $P train $O --data data_out/$d --out runs/val13
 $P export runs/joint13/best.pt --out runs/joint13-flip.pt --set depth.flip_test=true
 for d in synth13 real-meshes; do $P evaluate --weights runs/joint13-flip.pt --data data_out/$d $E --out eval_out/s13-$d; done
 $P export runs/joint13/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+# The release's Chamfer split into accuracy and completeness, and its completion from true depth and centre:
+.venv/bin/python experiments/chamfer_split.py --data data_out/synth13 --split test --items 130 \
+  --weights weights/pcfi-cpu-surface-mix50.pt --weights weights/psgn-cpu-synth13.pt > docs/results/session12/chamfer_split_synth13_test.md
+.venv/bin/python experiments/chamfer_split.py --data data_out/synth13 --split test --items 130 \
+  --oracle weights/pcfi-cpu-surface-mix50.pt > docs/results/session12/chamfer_split_synth13_test_oracle.md
