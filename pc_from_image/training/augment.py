@@ -59,7 +59,7 @@ def photometric_jitter(image: torch.Tensor, strength: float, generator: torch.Ge
     strength scales every range of ``RANGES`` (0 = the image unchanged, returned as is; 1 = the
     ranges as listed). Order: per-channel gain and brightness, contrast, saturation, gamma, noise.
     """
-    if not 0.0 <= strength <= 2.0 or math.isnan(strength):
+    if not 0.0 <= strength <= 2.0:  # also refuses NaN
         raise ValueError(f"color jitter strength must be in [0, 2], got {strength}")
     _check_image(image)
     if strength == 0.0:
