@@ -270,3 +270,6 @@ $P export runs/joint13/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
   --weights weights/pcfi-cpu-surface-mix50.pt --weights weights/psgn-cpu-synth13.pt > docs/results/session12/chamfer_split_synth13_test.md
 .venv/bin/python experiments/chamfer_split.py --data data_out/synth13 --split test --items 130 \
   --oracle weights/pcfi-cpu-surface-mix50.pt > docs/results/session12/chamfer_split_synth13_test_oracle.md
+# After the release, depth13b resumed to the end of its schedule (one thread from step 3 378, SIGTERM at 4 094, then two
+# threads), and the depth_error and curves commands above run again with it finished:
+OMP_NUM_THREADS=2 $P train $D12 --color-jitter 1.0 --out runs/depth13b --resume
