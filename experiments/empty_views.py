@@ -26,15 +26,19 @@ if __package__ in (None, ""):
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 
+def mask_pixels(mask: np.ndarray) -> list[int]:
+    """Silhouette pixels of every view: mask (V, S, S) bool -> V counts."""
+    return [int(x) for x in mask.reshape(mask.shape[0], -1).sum(axis=1)]
+
+
 def small_views(root: Path, min_pixels: int) -> list[tuple[str, str, int, int]]:
     """(object id, split, view, mask pixels) of every view of root with fewer than min_pixels pixels."""
     from pc_from_image.data.format import read_manifest, read_object
 
     out = []
     for entry in read_manifest(root)["objects"]:
-        mask = read_object(root / entry["file"]).mask
-        pixels = mask.reshape(mask.shape[0], -1).sum(axis=1)
-        out += [(entry["id"], entry["split"], int(v), int(pixels[v])) for v in np.flatnonzero(pixels < min_pixels)]
+        pixels = mask_pixels(read_object(root / entry["file"]).mask)
+        out += [(entry["id"], entry["split"], v, n) for v, n in enumerate(pixels) if n < min_pixels]
     return out
 
 
@@ -61,11 +65,7 @@ def rerender(root: Path, views: list[tuple[str, str, int, int]], library: Path, 
         plain = render_object(entry["category"], entry["index"], cfg, shape_fn).mask
         fixed_cfg = dataclasses.replace(cfg, camera=dataclasses.replace(cfg.camera, min_mask_pixels=min_pixels))
         fixed = render_object(entry["category"], entry["index"], fixed_cfg, shape_fn).mask
-
-        def pixels(m):
-            return [int(x) for x in m.reshape(m.shape[0], -1).sum(axis=1)]
-
-        out.append({"id": oid, "same": bool(np.array_equal(stored, plain)), "stored": pixels(stored), "redrawn": pixels(fixed)})
+        out.append({"id": oid, "same": bool(np.array_equal(stored, plain)), "stored": mask_pixels(stored), "redrawn": mask_pixels(fixed)})
     return out
 
 

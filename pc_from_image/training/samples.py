@@ -40,6 +40,7 @@ from pc_from_image.config import ModelConfig
 from pc_from_image.data.sources import RENDERED, DataSpec, bare_kind
 from pc_from_image.geometry.camera import CenterParams, Intrinsics
 from pc_from_image.geometry.crop import crop_and_resize
+from pc_from_image.training.augment import photometric_jitter
 
 if TYPE_CHECKING:  # an annotation only: the items need no loss code
     from pc_from_image.losses.joint import LossWeights
@@ -147,8 +148,6 @@ class TrainingSamples(Dataset):
             K = torch.from_numpy(k_vec.astype(np.float32))
             center = torch.from_numpy(c.astype(np.float32))
         if self.color_jitter:
-            from pc_from_image.training.augment import photometric_jitter
-
             image = photometric_jitter(image, self.color_jitter)
         out = {
             "image": (image - self.mean) / self.std,
