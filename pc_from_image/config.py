@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,6 +46,7 @@ class DepthNetConfig:
     center_hidden: int = 256  # hidden width of the centre-head MLP (not scaled by width)
     center_pool: str = "mean"  # centre-head input from the pool5 map: "mean" (global average) | "grid" (the map flattened: where the parts are)
     encoder: str = "vgg"  # image encoder: a name in models/encoders.py ENCODERS ("vgg": the VGG-16 above; a checkpoint without the key reads as "vgg")
+    center_depth_fit: tuple[float, float, float] = (1.0, 0.0, 0.0)  # (a, b, c): log z_c = a log z_head + b log(2 fx / S) + c, fitted on held-out views by `pcfi calibrate` (identity = the head alone)
     flip_test: bool = False  # in eval mode, average the prediction of the image and of its mirror image (2x the depth cost; no weight changes)
 
     def validate(self) -> None:
@@ -73,6 +75,9 @@ class DepthNetConfig:
             raise ValueError(f"depth.center_pool must be one of {CENTER_POOLS}, got {self.center_pool!r}")
         if self.center_hidden < 1:
             raise ValueError(f"depth.center_hidden must be >= 1, got {self.center_hidden}")
+        fit = self.center_depth_fit
+        if len(fit) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in fit) or not fit[0] > 0:
+            raise ValueError(f"depth.center_depth_fit must be 3 finite numbers (a, b, c) with a > 0, got {fit}")
         if self.norm not in _NORMS:
             raise ValueError(f"depth.norm must be one of {_NORMS}, got {self.norm!r}")
         if len(self.mean) != 3 or len(self.std) != 3 or min(self.std) <= 0:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import typer
 
 from pc_from_image import __version__
+from pc_from_image.cli import calibrate as calibrate_cmd
 from pc_from_image.cli import compare as compare_cmd
 from pc_from_image.cli import evaluate as evaluate_cmd
 from pc_from_image.cli import export as export_cmd
@@ -58,6 +59,7 @@ app.command("reconstruct")(reconstruct_cmd.reconstruct)
 app.command("view")(view_cmd.view)
 app.command("evaluate")(evaluate_cmd.evaluate)
 app.command("export")(export_cmd.export)
+app.command("calibrate")(calibrate_cmd.calibrate)
 app.add_typer(meshes_cmd.app, name="meshes")
 
 

@@ -120,7 +120,7 @@ class SwappedDepthForward(nn.Module):
         mask, K = batch["mask"], batch["K"]
         depth, code = m.depth_net(batch["image"], mask)
         if self.keep == "shape":
-            code = code_from_center(batch["gt_center"].to(code.dtype), K.to(code.dtype), m.config.depth.input_size)
+            code = code_from_center(batch["gt_center"].to(code.dtype), K.to(code.dtype), m.config.depth.input_size, m.config.depth.center_depth_fit)
         else:
             depth = batch["gt_depth_rel"].to(depth.dtype)
         return m.forward_from_depth(depth, code, mask, K)

@@ -20,16 +20,23 @@ from pc_from_image.config import DepthNetConfig, scaled
 from pc_from_image.models.blocks import conv2d, deconv2d_x2
 from pc_from_image.models.encoders import build_encoder, load_pretrained_encoder
 
+IDENTITY_FIT = (1.0, 0.0, 0.0)
 
-def center_from_code(code: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
+
+def center_from_code(
+    code: torch.Tensor, K: torch.Tensor, size: int, depth_fit: tuple[float, float, float] = IDENTITY_FIT
+) -> torch.Tensor:
     """Object centre (u_c, v_c, z_c) from the centre head's code.
 
     code: (B, 3) = (du, dv, s). K: (B, 4) crop intrinsics [fx, fy, cx, cy]. size: S.
+    depth_fit: (a, b, c), the config's ``depth.center_depth_fit``.
     Returns (B, 3): u_c = S/2 + du S/2, v_c = S/2 + dv S/2 (continuous pixel coordinates of the
-    centre's projection) and z_c = (2 fx / S) exp(s) (object units). 2 fx / S is the depth at
-    which a unit sphere spans the crop; the head learns the log-correction s. Because z_c is
-    tied to fx, a wrong focal length moves the object along the ray and changes the
-    back-projected shape, as in the paper's focal-length ablation.
+    centre's projection) and z_c from the head's depth z_head = (2 fx / S) exp(s) (object units):
+    log z_c = a log z_head + b log(2 fx / S) + c. 2 fx / S is the depth at which a unit sphere spans
+    the crop; the head learns the log-correction s. Because z_c is tied to fx, a wrong focal length
+    moves the object along the ray and changes the back-projected shape, as in the paper's
+    focal-length ablation. The identity fit (1, 0, 0) is the head alone; a fitted one blends the
+    head with the training cameras' distance prior (`pcfi calibrate`).
     """
     if code.dim() != 2 or code.shape[1] != 3:
         raise ValueError(f"code must be (B, 3), got {tuple(code.shape)}")
@@ -38,7 +45,9 @@ def center_from_code(code: torch.Tensor, K: torch.Tensor, size: int) -> torch.Te
     half = size / 2.0
     u = half + code[:, 0] * half
     v = half + code[:, 1] * half
-    z = (2.0 * K[:, 0] / size) * torch.exp(code[:, 2])
+    log_f = torch.log(2.0 * K[:, 0] / size)
+    a, b, c = depth_fit
+    z = torch.exp(a * (log_f + code[:, 2]) + b * log_f + c)
     return torch.stack([u, v, z], dim=1)
 
 
@@ -57,12 +66,16 @@ def _mirror_mean(code: torch.Tensor, b: int) -> torch.Tensor:
     return 0.5 * (code[:b] + code[b:] * code.new_tensor([-1.0, 1.0, 1.0]))
 
 
-def code_from_center(center: torch.Tensor, K: torch.Tensor, size: int) -> torch.Tensor:
-    """Inverse of ``center_from_code``: center (B, 3), K (B, 4) -> code (B, 3)."""
+def code_from_center(
+    center: torch.Tensor, K: torch.Tensor, size: int, depth_fit: tuple[float, float, float] = IDENTITY_FIT
+) -> torch.Tensor:
+    """Inverse of ``center_from_code`` for the same depth_fit (a > 0): center (B, 3), K (B, 4) -> code (B, 3)."""
     half = size / 2.0
     du = (center[:, 0] - half) / half
     dv = (center[:, 1] - half) / half
-    s = torch.log(center[:, 2] * size / (2.0 * K[:, 0]))
+    log_f = torch.log(2.0 * K[:, 0] / size)
+    a, b, c = depth_fit
+    s = (torch.log(center[:, 2]) - b * log_f - c) / a - log_f
     return torch.stack([du, dv, s], dim=1)
 
 

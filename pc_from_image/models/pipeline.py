@@ -58,7 +58,7 @@ class DepthIntermediationNet(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The depth network's outputs as a partial cloud: depth (B, 1, S, S), centre code (B, 3),
         mask (B, 1, S, S), K (B, 4) -> (center (B, 3), partial (B, S*S, 3) object frame, valid (B, S*S) bool)."""
-        center = center_from_code(code, K.to(depth.dtype), self.config.depth.input_size)
+        center = center_from_code(code, K.to(depth.dtype), self.config.depth.input_size, self.config.depth.center_depth_fit)
         partial, valid = backproject_object(depth[:, 0], mask[:, 0] > 0.5, K, center)
         return center, partial, valid
 

@@ -140,9 +140,9 @@ def check_model_config(ckpt: dict[str, Any], model_cfg: ModelConfig, path: str |
         )
 
 
-# Config fields that shape no weight (how key points are picked, test-time flip averaging): a
-# sub-network trained with one value starts a run with another.
-WEIGHTLESS = ("completion.keypoint_pool", "depth.flip_test")
+# Config fields that shape no weight (how key points are picked, test-time flip averaging, the
+# centre depth's calibration): a sub-network trained with one value starts a run with another.
+WEIGHTLESS = ("completion.keypoint_pool", "depth.flip_test", "depth.center_depth_fit")
 
 
 def matching_components(ckpt: dict[str, Any], kind: str, model_cfg: ModelConfig) -> tuple[list[str], dict[str, list[str]]]:

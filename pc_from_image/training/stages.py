@@ -166,7 +166,7 @@ def _depth_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str
     from pc_from_image.models.depth import center_from_code
 
     depth, code = model.depth_net(batch["image"], batch["mask"])
-    center = center_from_code(code, batch["K"].to(depth.dtype), model.config.depth.input_size)
+    center = center_from_code(code, batch["K"].to(depth.dtype), model.config.depth.input_size, model.config.depth.center_depth_fit)
     return {"depth_rel": depth, "center_code": code, "center": center}
 
 
@@ -175,7 +175,7 @@ def _center_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[st
     from pc_from_image.models.depth import center_from_code
 
     code = model.depth_net.center_code(batch["image"], batch["mask"])
-    return {"center_code": code, "center": center_from_code(code, batch["K"].to(code.dtype), model.config.depth.input_size)}
+    return {"center_code": code, "center": center_from_code(code, batch["K"].to(code.dtype), model.config.depth.input_size, model.config.depth.center_depth_fit)}
 
 
 def _gt_partial_forward(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

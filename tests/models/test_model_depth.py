@@ -52,6 +52,23 @@ def test_center_code_rule():
     assert torch.allclose(c2[:, 2], 1.2 * c[:, 2])
 
 
+def test_center_depth_fit_blends_head_and_focal():
+    K = torch.tensor([[100.0, 90.0, 31.0, 33.0], [50.0, 50.0, 32.0, 32.0], [80.0, 80.0, 30.0, 30.0]])
+    code = torch.tensor([[0.1, -0.2, 0.3], [-0.5, 0.25, -0.1], [0.0, 0.0, 0.0]])
+    fit = (0.25, 0.05, 0.8)
+    c = center_from_code(code, K, 64, fit)
+    head = center_from_code(code, K, 64)
+    for i in range(3):
+        z_head = 2 * float(K[i, 0]) / 64 * math.exp(float(code[i, 2]))
+        expected = math.exp(0.25 * math.log(z_head) + 0.05 * math.log(2 * float(K[i, 0]) / 64) + 0.8)
+        assert math.isclose(float(c[i, 2]), expected, rel_tol=1e-5)
+    # the fit changes the depth only, and the inverse with the same fit returns the code
+    torch.testing.assert_close(c[:, :2], head[:, :2])
+    torch.testing.assert_close(code_from_center(c, K, 64, fit), code, atol=1e-5, rtol=0)
+    # a = 1, b = c = 0 is the head alone
+    torch.testing.assert_close(center_from_code(code, K, 64, (1.0, 0.0, 0.0)), head)
+
+
 def test_centre_head_starts_at_prior(tiny):
     net = DepthNet(tiny.depth)
     _, code = net(torch.randn(3, 3, 32, 32), torch.ones(3, 1, 32, 32))
@@ -206,3 +223,9 @@ def test_center_code_is_the_forward_code(tiny, pool, flip):
         with torch.no_grad():
             single = net._center_code(img, mask)
         assert not torch.allclose(alone, single)  # the flip pass is really in it
+
+
+@pytest.mark.parametrize("fit", [(0.0, 0.1, 0.8), (-0.2, 0.0, 1.0), (1.0, float("nan"), 0.0), (1.0, 0.0)])
+def test_center_depth_fit_is_validated(tiny, fit):
+    with pytest.raises(ValueError, match="depth.center_depth_fit must be 3 finite numbers"):
+        dataclasses.replace(tiny.depth, center_depth_fit=fit).validate()
