@@ -273,3 +273,16 @@ $P export runs/joint13/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
 # After the release, depth13b resumed to the end of its schedule (one thread from step 3 378, SIGTERM at 4 094, then two
 # threads), and the depth_error and curves commands above run again with it finished:
 OMP_NUM_THREADS=2 $P train $D12 --color-jitter 1.0 --out runs/depth13b --resume
+# ---- Session 13 (docs/results.md section 14) ----
+# Where the pipeline's Chamfer error is: the release's completion fed each mix of predicted and true depth and centre:
+.venv/bin/python experiments/error_budget.py --data data_out/synth13 --split test --items 130 \
+  --weights weights/pcfi-cpu-surface-mix50.pt > docs/results/session13/error_budget_synth13_test.md
+# The centre depth calibrated on 520 mixf12 val views (a = 0.2339, b = 0.0254, c = 0.8106), and its test scores:
+$P calibrate weights/pcfi-cpu-surface-mix50.pt --data data_out/mixf12 --items 520 --out runs/rel-cal.pt
+for d in synth13 real-meshes; do $P evaluate --weights runs/rel-cal.pt --data data_out/$d $E --out eval_out/s14-cal-$d; done
+# A joint stage with the calibration on, from the session-12 release's training checkpoint (two threads):
+J13="--stage joint --preset cpu-surface --set depth.width=0.25 --steps 1800 --batch-size 8 --lr 4e-5 --lr-schedule cosine
+   --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1 --gt-points 4096 --eval-every 450 --val-items 200
+   --checkpoint-every-s 180 --max-minutes 75 --preload lazy --no-progress --seed 1"
+OMP_NUM_THREADS=2 $P train $J13 --data data_out/mixf12 --out runs/joint15 --init-from runs/joint13/best.pt \
+  --set 'depth.center_depth_fit=[0.23390841489982284, 0.02540004383158645, 0.8106217646604362]'
