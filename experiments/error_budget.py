@@ -67,7 +67,7 @@ def budget(weights: str, data: str, split: str, items: int) -> dict[str, dict[st
     import torch
     from torch.utils.data import DataLoader, Subset
 
-    from chamfer_split import directions
+    from experiments.chamfer_split import directions
     from pc_from_image.data.dataset import SynthDataset
     from pc_from_image.geometry.projection import backproject_object
     from pc_from_image.metrics.normalize import normalize_pair
@@ -124,7 +124,6 @@ def main() -> None:
     ap.add_argument("--items", type=int, default=130, help="evenly spaced views")
     ap.add_argument("--weights", required=True, help="depth-intermediation checkpoint")
     args = ap.parse_args()
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     rows = budget(args.weights, args.data, args.split, args.items)
     print(json.dumps(rows, indent=1))
     print("\n| inputs of the completion | CD x1000 | accuracy x1000 | completeness x1000 |\n|---|---:|---:|---:|")

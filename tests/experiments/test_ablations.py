@@ -219,3 +219,47 @@ def test_depth_error_alignments_are_optimal_against_a_search():
     a, b = np.polyfit(pred.numpy(), gt.numpy(), 1)
     assert scale_offset == pytest.approx(float(np.abs(a * pred.numpy() + b - gt.numpy()).sum()))
     assert aligned_errors(gt, gt)[0] == pytest.approx(0.0) and aligned_errors(2 * gt - 1, gt)[1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_error_budget_alignment_matches_polyfit_and_median_per_view():
+    import numpy as np
+    import torch
+
+    from experiments.error_budget import align_depth
+
+    g = torch.Generator().manual_seed(3)
+    pred, gt = torch.randn(2, 1, 6, 6, generator=g), torch.randn(2, 1, 6, 6, generator=g)
+    mask = torch.rand(2, 1, 6, 6, generator=g) > 0.4
+    shifted, fitted = align_depth(pred, gt, mask, scale=False), align_depth(pred, gt, mask, scale=True)
+    for b in range(2):
+        m = mask[b, 0]
+        p, t = pred[b, 0][m].double().numpy(), gt[b, 0][m].double().numpy()
+        lower_median = np.sort(t - p)[(len(p) - 1) // 2]  # torch.median's convention for an even count
+        np.testing.assert_allclose(shifted[b, 0][m].numpy(), p + lower_median, rtol=1e-5, atol=1e-6)
+        slope, offset = np.polyfit(p, t, 1)
+        np.testing.assert_allclose(fitted[b, 0][m].numpy(), slope * p + offset, rtol=1e-5, atol=1e-5)
+        assert not shifted[b, 0][~m].any() and not fitted[b, 0][~m].any()
+
+
+def test_error_budget_camera_point_is_the_pinhole_inverse():
+    import torch
+
+    from experiments.error_budget import camera_point
+
+    K = torch.tensor([[60.0, 55.0, 31.5, 30.0]])
+    X = torch.tensor([[0.3, -0.2, 2.9]])
+    u = K[0, 0] * X[0, 0] / X[0, 2] + K[0, 2]
+    v = K[0, 1] * X[0, 1] / X[0, 2] + K[0, 3]
+    torch.testing.assert_close(camera_point(torch.tensor([[u, v, X[0, 2]]]), K), X)
+
+
+def test_error_budget_oracle_row_is_the_completion_from_ground_truth(tiny):
+    from experiments.chamfer_split import split_rows
+    from experiments.error_budget import budget
+
+    data, w = tiny
+    rows = budget(str(w["joint"]), str(data), "test", 4)
+    assert set(rows) >= {"pipeline", "oracle", "centre error"}
+    # the oracle row and chamfer_split's oracle run the completion on the same true partial clouds
+    assert rows["oracle"]["cd"] == pytest.approx(split_rows(str(w["joint"]), str(data), "test", 4, oracle=True)["cd"], rel=1e-5)
+    assert rows["pipeline"]["cd"] == pytest.approx(split_rows(str(w["joint"]), str(data), "test", 4)["cd"], rel=1e-5)
