@@ -286,3 +286,8 @@ J13="--stage joint --preset cpu-surface --set depth.width=0.25 --steps 1800 --ba
    --checkpoint-every-s 180 --max-minutes 75 --preload lazy --no-progress --seed 1"
 OMP_NUM_THREADS=2 $P train $J13 --data data_out/mixf12 --out runs/joint15 --init-from runs/joint13/best.pt \
   --set 'depth.center_depth_fit=[0.23390841489982284, 0.02540004383158645, 0.8106217646604362]'
+# Its best (step 900 on the run's val Chamfer) with the flip test; the calibration it was trained with is stored in its config.
+# (Fitted again on it, `pcfi calibrate runs/j15-flip.pt --data data_out/mixf12 --items 520 --out runs/j15-cal.pt` gives
+# a = 0.1774, b = 0.0704, c = 0.8273 and no lower error on the fit's views, 0.0543 vs 0.0541, so the trained-with fit stays.)
+$P export runs/joint15/best.pt --out runs/j15-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do $P evaluate --weights runs/j15-flip.pt --data data_out/$d $E --out eval_out/s14-j15-$d; done
