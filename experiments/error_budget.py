@@ -87,7 +87,7 @@ def budget(weights: str, data: str, split: str, items: int) -> dict[str, dict[st
         for batch in loader:
             mask = batch["mask"] > 0.5
             depth, code = model.depth_net(batch["image"], batch["mask"])
-            c_pred = center_from_code(code, batch["K"].to(depth.dtype), model.config.depth.input_size)
+            c_pred = center_from_code(code, batch["K"].to(depth.dtype), model.config.depth.input_size, model.config.depth.center_depth_fit)
             c_true, d_true = batch["gt_center"], batch["gt_depth_rel"]
             centre_err.append((camera_point(c_pred, batch["K"]) - camera_point(c_true, batch["K"])).numpy())
             inputs = {

@@ -253,13 +253,18 @@ def test_error_budget_camera_point_is_the_pinhole_inverse():
     torch.testing.assert_close(camera_point(torch.tensor([[u, v, X[0, 2]]]), K), X)
 
 
-def test_error_budget_oracle_row_is_the_completion_from_ground_truth(tiny):
+@pytest.mark.parametrize("fit", [None, [0.4, 0.1, 0.6]])
+def test_error_budget_rows_are_the_pipeline_and_the_oracle(tiny, tmp_path, fit):
     from experiments.chamfer_split import split_rows
     from experiments.error_budget import budget
+    from pc_from_image.training.export import export_checkpoint
 
     data, w = tiny
-    rows = budget(str(w["joint"]), str(data), "test", 4)
+    weights = str(w["joint"])
+    if fit is not None:  # a calibrated centre depth must reach the budget's pipeline row too
+        weights = export_checkpoint(weights, tmp_path / "cal.pt", "float32", {"depth.center_depth_fit": fit})["path"]
+    rows = budget(weights, str(data), "test", 4)
     assert set(rows) >= {"pipeline", "oracle", "centre error"}
     # the oracle row and chamfer_split's oracle run the completion on the same true partial clouds
-    assert rows["oracle"]["cd"] == pytest.approx(split_rows(str(w["joint"]), str(data), "test", 4, oracle=True)["cd"], rel=1e-5)
-    assert rows["pipeline"]["cd"] == pytest.approx(split_rows(str(w["joint"]), str(data), "test", 4)["cd"], rel=1e-5)
+    assert rows["oracle"]["cd"] == pytest.approx(split_rows(weights, str(data), "test", 4, oracle=True)["cd"], rel=1e-5)
+    assert rows["pipeline"]["cd"] == pytest.approx(split_rows(weights, str(data), "test", 4)["cd"], rel=1e-5)
