@@ -291,3 +291,11 @@ OMP_NUM_THREADS=2 $P train $J13 --data data_out/mixf12 --out runs/joint15 --init
 # a = 0.1774, b = 0.0704, c = 0.8273 and no lower error on the fit's views, 0.0543 vs 0.0541, so the trained-with fit stays.)
 $P export runs/joint15/best.pt --out runs/j15-flip.pt --set depth.flip_test=true
 for d in synth13 real-meshes; do $P evaluate --weights runs/j15-flip.pt --data data_out/$d $E --out eval_out/s14-j15-$d; done
+# The release's error budget (as the first command of this session, with the new file):
+.venv/bin/python experiments/error_budget.py --data data_out/synth13 --split test --items 130 \
+  --weights weights/pcfi-cpu-surface-mix50.pt > docs/results/session13/error_budget_synth13_test_release.md
+# Release picked on val (200 views of each domain, flip test and the calibration on, --steps 0):
+O13="--stage joint --preset cpu-surface --set depth.width=0.25 --set depth.flip_test=true
+   --set depth.center_depth_fit=[0.23390841489982284,0.02540004383158645,0.8106217646604362] --steps 0 --val-items 200 --preload lazy --no-progress"
+for w in rel-cal j15-flip; do for d in synth13 real-meshes; do $P train $O13 --data data_out/$d --out runs/val15-$w-$d --init-from runs/$w.pt; done; done
+$P export runs/joint15/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
