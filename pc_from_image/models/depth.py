@@ -36,7 +36,8 @@ def center_from_code(
     the crop; the head learns the log-correction s. Because z_c is tied to fx, a wrong focal length
     moves the object along the ray and changes the back-projected shape, as in the paper's
     focal-length ablation. The identity fit (1, 0, 0) is the head alone; a fitted one blends the
-    head with the training cameras' distance prior (`pcfi calibrate`).
+    head with the training cameras' distance prior (`pcfi calibrate`), and z_c then scales as
+    fx^(a + b) instead of fx.
     """
     if code.dim() != 2 or code.shape[1] != 3:
         raise ValueError(f"code must be (B, 3), got {tuple(code.shape)}")
