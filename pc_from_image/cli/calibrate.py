@@ -28,6 +28,8 @@ def calibrate(
     from pc_from_image.io.errors import InputFileError, OutputFileError
     from pc_from_image.training.calibration import calibrate as run
 
+    if split not in ("train", "val", "test"):
+        raise fail(f"--split: must be train, val or test, got {split!r}; pass --split val (views the network was not trained on)")
     if items != 0 and items < 3:
         raise fail(f"--items: the fit has 3 unknowns and needs at least 3 views, got {items}; pass e.g. --items 520")
     try:

@@ -127,3 +127,5 @@ def test_calibrate_cli_errors_are_one_line(tiny_data, tmp_path):
     assert not (tmp_path / "o.pt").exists()
     result = CliRunner().invoke(app, ["calibrate", str(bad), "--data", str(tiny_data), "--out", str(tmp_path / "o.pt"), "--items", "2"])
     assert result.exit_code == 2 and "--items" in result.output
+    result = CliRunner().invoke(app, ["calibrate", str(bad), "--data", str(tiny_data), "--out", str(tmp_path / "o.pt"), "--split", "tset"])
+    assert result.exit_code == 2 and "--split" in result.output
