@@ -33,7 +33,7 @@ def calibrate(
     if items != 0 and items < 3:
         raise fail(f"--items: the fit has 3 unknowns and needs at least 3 views, got {items}; pass e.g. --items 520")
     try:
-        result = run(weights, data, out, split=split, items=items if items else 10**9, dtype=dtype)
+        result = run(weights, data, out, split=split, items=items, dtype=dtype)
     except (InputFileError, OutputFileError, ValueError) as exc:
         raise fail(" ".join(str(exc).split())) from None
     except OSError as exc:

@@ -90,7 +90,7 @@ def calibrate(
     split: str = "val", items: int = 520, dtype: str = "float16",
 ) -> dict[str, Any]:
     """Fit ``depth.center_depth_fit`` of a depth-intermediation checkpoint on ``items`` evenly spaced
-    views of ``data``'s ``split`` and write it, as a release file (training.export), to ``out``.
+    views (0 = all) of ``data``'s ``split`` and write it, as a release file (training.export), to ``out``.
 
     Returns {"fit", "views", "error_head", "error_stored", "error_fit", "file": export info}: the
     mean relative error of z_c with the head alone, with the checkpoint's stored fit, with the new one."""
@@ -103,8 +103,8 @@ def calibrate(
     from pc_from_image.training.export import export_checkpoint
     from pc_from_image.training.samples import TrainingSamples
 
-    if items < 3:
-        raise ValueError(f"items must be >= 3 (the fit has 3 unknowns), got {items}")
+    if items != 0 and items < 3:
+        raise ValueError(f"items must be 0 (all) or >= 3 (the fit has 3 unknowns), got {items}")
     model, ckpt = load_model(weights, torch.device("cpu"))
     if ckpt["model_kind"] != "pipeline":
         raise ValueError(f"{weights}: only a depth-intermediation checkpoint has a centre head to calibrate (this is {ckpt['model_kind']!r})")
