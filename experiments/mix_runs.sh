@@ -299,3 +299,5 @@ O13="--stage joint --preset cpu-surface --set depth.width=0.25 --set depth.flip_
    --set depth.center_depth_fit=[0.23390841489982284,0.02540004383158645,0.8106217646604362] --steps 0 --val-items 200 --preload lazy --no-progress"
 for w in rel-cal j15-flip; do for d in synth13 real-meshes; do $P train $O13 --data data_out/$d --out runs/val15-$w-$d --init-from runs/$w.pt; done; done
 $P export runs/joint15/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+# The release's completion from true depth and centre (oracle):
+$P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 --split test --limit 390 --depth-source gt --out eval_out/s14-oracle
