@@ -301,3 +301,6 @@ for w in rel-cal j15-flip; do for d in synth13 real-meshes; do $P train $O13 --d
 $P export runs/joint15/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
 # The release's completion from true depth and centre (oracle):
 $P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 --split test --limit 390 --depth-source gt --out eval_out/s14-oracle
+# Probe after the release: 900 more joint steps at half the rate (val 17.554 / 17.573 vs the release's 17.365; not exported):
+OMP_NUM_THREADS=2 $P train ${J13/--steps 1800/--steps 900} --lr 2e-5 --seed 2 --max-minutes 32 --data data_out/mixf12 --out runs/joint16 \
+  --init-from runs/joint15/best.pt --set 'depth.center_depth_fit=[0.23390841489982284, 0.02540004383158645, 0.8106217646604362]'
