@@ -23,16 +23,20 @@ if __package__ in (None, ""):
     sys.path[0] = str(Path(__file__).resolve().parents[1])
 
 
-def aligned_errors(pred, gt) -> tuple[float, float]:
-    """Summed |error| of one view after the best offset (median of gt - pred) and after the least-squares
-    scale and offset: pred, gt (M,) float64 tensors -> (offset sum, scale+offset sum)."""
+def aligned_depths(pred, gt):
+    """One view's prediction mapped onto gt: pred, gt (M,) float64 tensors -> (pred + the best offset (the
+    median of gt - pred), the least-squares scale and offset of pred), each (M,)."""
     import torch
 
-    r = gt - pred
-    offset = float((r - r.median()).abs().sum())
     A = torch.stack([pred, torch.ones_like(pred)], dim=1)
-    fit = A @ torch.linalg.lstsq(A, gt[:, None]).solution
-    return offset, float((fit[:, 0] - gt).abs().sum())
+    return pred + (gt - pred).median(), (A @ torch.linalg.lstsq(A, gt[:, None]).solution)[:, 0]
+
+
+def aligned_errors(pred, gt) -> tuple[float, float]:
+    """Summed |error| of one view after the best offset and after the least-squares scale and offset
+    (``aligned_depths``): pred, gt (M,) float64 tensors -> (offset sum, scale+offset sum)."""
+    shifted, fitted = aligned_depths(pred, gt)
+    return float((shifted - gt).abs().sum()), float((fitted - gt).abs().sum())
 
 
 def depth_errors(weights: str | None, data: str, split: str, items: int) -> dict[str, float]:

@@ -38,19 +38,15 @@ def align_depth(pred, gt, mask, scale: bool):
     median offset (scale False) or least-squares scale and offset (scale True); zero outside the mask."""
     import torch
 
+    from experiments.depth_error import aligned_depths
+
     out = torch.zeros_like(pred)
     for b in range(pred.shape[0]):
         m = mask[b, 0]
         if not bool(m.any()):
             continue
-        p, g = pred[b, 0][m].double(), gt[b, 0][m].double()
-        if scale:
-            A = torch.stack([p, torch.ones_like(p)], dim=1)
-            coef = torch.linalg.lstsq(A, g[:, None]).solution[:, 0]
-            q = coef[0] * p + coef[1]
-        else:
-            q = p + (g - p).median()
-        out[b, 0][m] = q.to(pred.dtype)
+        shifted, fitted = aligned_depths(pred[b, 0][m].double(), gt[b, 0][m].double())
+        out[b, 0][m] = (fitted if scale else shifted).to(pred.dtype)
     return out
 
 

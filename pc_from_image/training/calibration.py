@@ -99,6 +99,7 @@ def calibrate(
 
     from pc_from_image.data.dataset import SynthDataset
     from pc_from_image.models.build import load_model
+    from pc_from_image.models.depth import IDENTITY_FIT
     from pc_from_image.training.batches import evenly_spaced
     from pc_from_image.training.export import export_checkpoint
     from pc_from_image.training.samples import TrainingSamples
@@ -117,7 +118,7 @@ def calibrate(
     info = export_checkpoint(weights, out, dtype, {"depth.center_depth_fit": list(fit)})
     return {
         "fit": list(fit), "views": int(logs.head.shape[0]),
-        "error_head": relative_depth_error(logs, (1.0, 0.0, 0.0)),
+        "error_head": relative_depth_error(logs, IDENTITY_FIT),
         "error_stored": relative_depth_error(logs, tuple(model.config.depth.center_depth_fit)),
         "error_fit": relative_depth_error(logs, fit),
         "file": info,

@@ -56,6 +56,20 @@ def tiny_overrides() -> dict:
 
 
 @pytest.fixture
+def joint_run(tiny_data, tiny_overrides):
+    """out -> out/last.pt: one joint step of the tiny network on tiny_data (a checkpoint to export, calibrate, ...)."""
+    from pc_from_image.training.config import TrainConfig
+    from pc_from_image.training.loop import train
+
+    def run(out: Path) -> Path:
+        train(TrainConfig(stage="joint", data=str(tiny_data), out=str(out), overrides=tiny_overrides, steps=1, batch_size=2,
+                          eval_every=0, progress=False))
+        return out / "last.pt"
+
+    return run
+
+
+@pytest.fixture
 def config_json_disk_full(monkeypatch):
     """Arms a full disk for run folders' config.json: the write of its temporary file (``.config.json.*``)
     puts down half the bytes, then fails with ENOSPC; every other Path.write_bytes is left alone."""

@@ -10,8 +10,6 @@ from typer.testing import CliRunner
 from pc_from_image.cli.app import app
 from pc_from_image.training.calibration import CenterDepthLogs, fit_center_depth, relative_depth_error
 from pc_from_image.training.checkpoint import load_checkpoint, load_model
-from pc_from_image.training.config import TrainConfig
-from pc_from_image.training.loop import train
 
 
 def _normal_equations(logs: CenterDepthLogs) -> np.ndarray:
@@ -66,19 +64,12 @@ def test_fit_refuses_what_it_cannot_fit(logs, message):
         fit_center_depth(logs)
 
 
-def _joint_run(tiny_data, tiny_overrides, out):
-    cfg = TrainConfig(stage="joint", data=str(tiny_data), out=str(out), overrides=tiny_overrides, steps=1, batch_size=2,
-                      eval_every=0, progress=False)
-    train(cfg)
-    return out / "last.pt"
-
-
-def test_center_depth_logs_are_the_networks_centres(tiny_data, tiny_overrides, tmp_path):
+def test_center_depth_logs_are_the_networks_centres(joint_run, tiny_data, tmp_path):
     from pc_from_image.data.dataset import SynthDataset
     from pc_from_image.training.calibration import center_depth_logs
     from pc_from_image.training.samples import TrainingSamples
 
-    model, _ = load_model(_joint_run(tiny_data, tiny_overrides, tmp_path / "run"))
+    model, _ = load_model(joint_run(tmp_path / "run"))
     samples = TrainingSamples(SynthDataset(tiny_data, "train", preload=False, n_points=1), model.config)
     logs = center_depth_logs(model, samples, batch_size=4)
     s = model.config.depth.input_size
@@ -91,10 +82,10 @@ def test_center_depth_logs_are_the_networks_centres(tiny_data, tiny_overrides, t
             assert logs.true[i] == pytest.approx(float(torch.log(item["gt_center"][2])), rel=1e-6)
 
 
-def test_calibrate_writes_a_release_whose_centre_uses_the_fit(tiny_data, tiny_overrides, tmp_path, monkeypatch):
+def test_calibrate_writes_a_release_whose_centre_uses_the_fit(joint_run, tiny_data, tmp_path, monkeypatch):
     import pc_from_image.training.calibration as calibration
 
-    src, dst = _joint_run(tiny_data, tiny_overrides, tmp_path / "run"), tmp_path / "cal.pt"
+    src, dst = joint_run(tmp_path / "run"), tmp_path / "cal.pt"
     # An untrained head only echoes 2 fx / S, which the fit refuses (above); the file plumbing is what is tested here.
     seen = []
     monkeypatch.setattr(calibration, "fit_center_depth", lambda logs: seen.append(logs) or (0.5, 0.1, 0.3))

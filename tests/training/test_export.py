@@ -7,20 +7,11 @@ from typer.testing import CliRunner
 
 from pc_from_image.cli.app import app
 from pc_from_image.training.checkpoint import load_checkpoint, load_model
-from pc_from_image.training.config import TrainConfig
 from pc_from_image.training.export import export_checkpoint
-from pc_from_image.training.loop import train
 
 
-def _joint_run(tiny_data, tiny_overrides, out):
-    cfg = TrainConfig(stage="joint", data=str(tiny_data), out=str(out), overrides=tiny_overrides, steps=1, batch_size=2,
-                      eval_every=0, progress=False)
-    train(cfg)
-    return out / "last.pt"
-
-
-def test_export_drops_training_state_and_keeps_the_network(tiny_data, tiny_overrides, tmp_path):
-    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+def test_export_drops_training_state_and_keeps_the_network(joint_run, tmp_path):
+    src = joint_run(tmp_path / "run")
     info = export_checkpoint(src, tmp_path / "release.pt")
     rel = load_checkpoint(tmp_path / "release.pt")
     full = load_checkpoint(src)
@@ -46,8 +37,8 @@ def test_export_drops_training_state_and_keeps_the_network(tiny_data, tiny_overr
     assert (pa - pb).abs().max() < 5e-2  # fp16 weights: small, bounded change of the output
 
 
-def test_export_cli(tiny_data, tiny_overrides, tmp_path):
-    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+def test_export_cli(joint_run, tmp_path):
+    src = joint_run(tmp_path / "run")
     res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt")])
     assert res.exit_code == 0, res.output
     assert "wrote" in res.output and (tmp_path / "w.pt").is_file()
@@ -55,8 +46,8 @@ def test_export_cli(tiny_data, tiny_overrides, tmp_path):
     assert bad.exit_code == 2 and "missing.pt" in bad.output and not (tmp_path / "x.pt").exists()
 
 
-def test_export_set_changes_a_setting_that_shapes_no_weight(tiny_data, tiny_overrides, tmp_path):
-    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+def test_export_set_changes_a_setting_that_shapes_no_weight(joint_run, tmp_path):
+    src = joint_run(tmp_path / "run")
     res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.flip_test=true"])
     assert res.exit_code == 0, res.output
     model, ckpt = load_model(tmp_path / "w.pt")
@@ -64,8 +55,8 @@ def test_export_set_changes_a_setting_that_shapes_no_weight(tiny_data, tiny_over
     assert load_checkpoint(src)["config"]["model"]["depth"]["flip_test"] is False  # the source is untouched
 
 
-def test_export_set_refuses_a_setting_that_changes_the_weights(tiny_data, tiny_overrides, tmp_path):
-    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+def test_export_set_refuses_a_setting_that_changes_the_weights(joint_run, tmp_path):
+    src = joint_run(tmp_path / "run")
     res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--set", "depth.center_hidden=4"])
     assert res.exit_code == 2 and not (tmp_path / "w.pt").exists()
     assert "depth.center_hidden" in res.output and "shape" in res.output
@@ -75,8 +66,8 @@ def test_export_set_refuses_a_setting_that_changes_the_weights(tiny_data, tiny_o
     assert typo.exit_code == 2 and "flip_test" in typo.output
 
 
-def test_export_set_depth_width_widens_the_trained_depth_network(tiny_data, tiny_overrides, tmp_path):
-    src = _joint_run(tiny_data, tiny_overrides, tmp_path / "run")
+def test_export_set_depth_width_widens_the_trained_depth_network(joint_run, tmp_path):
+    src = joint_run(tmp_path / "run")
     res = CliRunner().invoke(app, ["export", str(src), "--out", str(tmp_path / "w.pt"), "--dtype", "float32", "--set", "depth.width=0.125"])
     assert res.exit_code == 0, res.output
     narrow, _ = load_model(src)
