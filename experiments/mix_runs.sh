@@ -304,3 +304,24 @@ $P evaluate --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 
 # Probe after the release: 900 more joint steps at half the rate (val 17.554 / 17.573 vs the release's 17.365; not exported):
 OMP_NUM_THREADS=2 $P train ${J13/--steps 1800/--steps 900} --lr 2e-5 --seed 2 --max-minutes 32 --data data_out/mixf12 --out runs/joint16 \
   --init-from runs/joint15/best.pt --set 'depth.center_depth_fit=[0.23390841489982284, 0.02540004383158645, 0.8106217646604362]'
+
+# ---- Session 14 (docs/results.md section 15) ----
+# The data again on a new machine (27 min with -j 2; the commands of "Session 11, third try" and above):
+#   pcfi meshes import --out data_out/meshes; the three pcfi render calls; pcfi synth (synth13, synth1200); pcfi meshes mix (mixf12)
+# The release's own centre loss on 520 mixf12 val views (the reference row), then a grid centre head fitted alone on the
+# release's frozen encoder with the identity depth fit, mirrored views (two threads, 26 min):
+$P train --stage center --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 \
+  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 0 --val-items 520 --preload lazy --no-progress --out runs/center17-release
+C14="--stage center --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --set depth.center_pool=grid
+   --set depth.center_depth_fit=[1,0,0] --init-from weights/pcfi-cpu-surface-mix50.pt --steps 2500 --batch-size 32 --lr 1e-3
+   --lr-schedule cosine --warmup-steps 50 --eval-every 500 --val-items 520 --checkpoint-every-s 180 --max-minutes 30
+   --preload lazy --no-progress --seed 0 --mirror"
+OMP_NUM_THREADS=2 $P train $C14 --out runs/center17
+# Its centre depth calibrated on the same 520 val views (a = 0.2503, b = 0.0169, c = 0.8007):
+$P calibrate runs/center17/best.pt --data data_out/mixf12 --items 520 --out runs/center17-cal.pt --json > runs/center17-cal.json
+# A joint stage with the grid head and that calibration (session 13's recipe, 1 350 steps, two threads):
+FIT14='[0.2502931041632982,0.01687453536144412,0.8006979959449528]'
+J14="--stage joint --preset cpu-surface --set depth.width=0.25 --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14
+   --steps 1350 --batch-size 8 --lr 4e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1
+   --gt-points 4096 --eval-every 450 --val-items 200 --checkpoint-every-s 180 --max-minutes 52 --preload lazy --no-progress --seed 1"
+OMP_NUM_THREADS=2 $P train $J14 --data data_out/mixf12 --out runs/joint17 --init-from runs/center17/best.pt
