@@ -325,3 +325,19 @@ J14="--stage joint --preset cpu-surface --set depth.width=0.25 --set depth.cente
    --steps 1350 --batch-size 8 --lr 4e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0 --weight depth_l1=1
    --gt-points 4096 --eval-every 450 --val-items 200 --checkpoint-every-s 180 --max-minutes 52 --preload lazy --no-progress --seed 1"
 OMP_NUM_THREADS=2 $P train $J14 --data data_out/mixf12 --out runs/joint17 --init-from runs/center17/best.pt
+# Its best (step 1 350) with the flip test, picked on 200 val views of each domain against the session-13 release
+# (flip test and each file's calibration on, --steps 0), tested, and released:
+$P export runs/joint17/best.pt --out runs/j17-flip.pt --set depth.flip_test=true
+O14="--stage joint --preset cpu-surface --set depth.width=0.25 --set depth.flip_test=true --set depth.center_pool=grid
+   --set depth.center_depth_fit=$FIT14 --steps 0 --val-items 200 --preload lazy --no-progress"
+for d in synth13 real-meshes; do
+  $P train $O14 --data data_out/$d --out runs/val17-j17-$d --init-from runs/j17-flip.pt
+  $P train $O13 --data data_out/$d --out runs/val17-rel-$d --init-from weights/pcfi-cpu-surface-mix50.pt   # the session-13 file
+done
+for d in synth13 real-meshes; do $P evaluate --weights runs/j17-flip.pt --data data_out/$d $E --out eval_out/s15-j17-$d; done
+$P export runs/joint17/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+# The release's error budget and the focal-length ablation of section 3 with it:
+.venv/bin/python experiments/error_budget.py --data data_out/synth13 --split test --items 130 \
+  --weights weights/pcfi-cpu-surface-mix50.pt > docs/results/session14/error_budget_synth13_test_release.md
+.venv/bin/python experiments/robustness.py --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 --limit 104 \
+  --only focal --out docs/results/session14
