@@ -341,3 +341,6 @@ $P export runs/joint17/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
   --weights weights/pcfi-cpu-surface-mix50.pt > docs/results/session14/error_budget_synth13_test_release.md
 .venv/bin/python experiments/robustness.py --weights weights/pcfi-cpu-surface-mix50.pt --data data_out/synth13 --limit 104 \
   --only focal --out docs/results/session14
+# The calibration held to a + b = 1 (z_c proportional to fx) against the stored one, on val and test views:
+.venv/bin/python experiments/calibration_fits.py --weights weights/pcfi-cpu-surface-mix50.pt --fit-data data_out/mixf12 --items 520 \
+  --test synth13=data_out/synth13 --test real=data_out/real-meshes > docs/results/session14/calibration_fits.md

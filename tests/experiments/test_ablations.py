@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -268,3 +269,47 @@ def test_error_budget_rows_are_the_pipeline_and_the_oracle(tiny, tmp_path, fit):
     # the oracle row and chamfer_split's oracle run the completion on the same true partial clouds
     assert rows["oracle"]["cd"] == pytest.approx(split_rows(weights, str(data), "test", 4, oracle=True)["cd"], rel=1e-5)
     assert rows["pipeline"]["cd"] == pytest.approx(split_rows(weights, str(data), "test", 4)["cd"], rel=1e-5)
+
+
+def test_focal_proportional_fit_matches_polyfit_and_keeps_z_proportional_to_fx():
+    from experiments.calibration_fits import fit_focal_proportional
+
+    rng = np.random.default_rng(0)
+    head, focal = rng.normal(1.0, 0.2, 50), rng.normal(1.1, 0.1, 50)
+    true = focal + 0.4 * (head - focal) + 0.05 + rng.normal(0, 0.01, 50)
+    a, b, c = fit_focal_proportional(head, focal, true)
+    slope, icpt = np.polyfit(head - focal, true - focal, 1)
+    assert a == pytest.approx(slope, abs=1e-9) and c == pytest.approx(icpt, abs=1e-9) and a + b == pytest.approx(1.0)
+    # fx scaled by 1.2 shifts log(2 fx / S) and the head's log z_head = log(2 fx / S) + s alike: z_c scales by 1.2
+    shift = np.log(1.2)
+    z = np.exp(a * head + b * focal + c)
+    np.testing.assert_allclose(np.exp(a * (head + shift) + b * (focal + shift) + c) / z, 1.2)
+    with pytest.raises(ValueError, match="need >= 2 views"):
+        fit_focal_proportional(head[:1], focal[:1], true[:1])
+
+
+def test_calibration_fits_rows_score_every_fit_on_every_set(tiny, capsys, monkeypatch):
+    import calibration_fits
+    from pc_from_image.training import calibration
+
+    # A tiny untrained head only echoes 2 fx / S (pcfi calibrate refuses that design); the logs here are
+    # a head that does vary, of the views' own length, so that the script's wiring is what is tested.
+    def logs(model, samples, batch_size=16):
+        n = len(samples)
+        rng = np.random.default_rng(n)
+        focal = rng.normal(1.1, 0.1, n)
+        head = focal + rng.normal(0.0, 0.1, n)
+        return calibration.CenterDepthLogs(head, focal, 0.3 * head + 0.8 + rng.normal(0, 0.01, n))
+
+    monkeypatch.setattr(calibration, "center_depth_logs", logs)
+    data, w = tiny
+    calibration_fits.main(["--weights", str(w["joint"]), "--fit-data", str(data), "--fit-split", "test", "--items", "0", "--test", f"t={data}", "--test-items", "4"])
+    out = capsys.readouterr().out
+    report = json.loads(out[: out.index("\n|")])
+    assert set(report["fits"]) == {"head alone", "stored fit", "new fit (pcfi calibrate)", "new fit, a + b = 1", "constant z_c = 3"}
+    a, b, _ = report["fits"]["new fit, a + b = 1"]
+    assert a + b == pytest.approx(1.0)
+    assert len(report["errors"]) == 2 and all(len(e) == 5 and all(v >= 0 for v in e.values()) for e in report["errors"].values())
+    fit_set = next(iter(report["errors"].values()))  # the fit's own views: least squares in logs beats the head alone there
+    assert fit_set["new fit (pcfi calibrate)"] < fit_set["head alone"]
+    assert "| mean abs(z_c / true - 1) | head alone |" in out
