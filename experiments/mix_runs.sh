@@ -344,3 +344,9 @@ $P export runs/joint17/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
 # The calibration held to a + b = 1 (z_c proportional to fx) against the stored one, on val and test views:
 .venv/bin/python experiments/calibration_fits.py --weights weights/pcfi-cpu-surface-mix50.pt --fit-data data_out/mixf12 --items 520 \
   --test synth13=data_out/synth13 --test real=data_out/real-meshes > docs/results/session14/calibration_fits.md
+# The centre loss on the same 520 val views with each head's calibration on (runs/rel13.pt: the session-13 file):
+git show 5ab8dce:weights/pcfi-cpu-surface-mix50.pt > runs/rel13.pt
+CL="--stage center --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --steps 0 --val-items 520 --preload lazy --no-progress"
+$P train $CL --set 'depth.center_depth_fit=[0.23390841489982284,0.02540004383158645,0.8106217646604362]' --init-from runs/rel13.pt --out runs/center17-release-cal
+$P train $CL --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14 --init-from runs/center17/best.pt --out runs/center17-cal-val
+$P train $CL --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14 --init-from runs/joint17/best.pt --out runs/center17-joint17
