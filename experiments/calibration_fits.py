@@ -37,22 +37,13 @@ def fit_focal_proportional(head: np.ndarray, focal: np.ndarray, true: np.ndarray
 
 def rows(weights: str, fit_data: str, items: int, tests: dict[str, str], test_items: int = 130, fit_split: str = "val") -> dict:
     import torch
-    from torch.utils.data import Subset
 
-    from pc_from_image.data.dataset import SynthDataset
     from pc_from_image.models.build import load_model
     from pc_from_image.models.depth import IDENTITY_FIT
-    from pc_from_image.training.batches import evenly_spaced
-    from pc_from_image.training.calibration import center_depth_logs, fit_center_depth, relative_depth_error
-    from pc_from_image.training.samples import TrainingSamples
+    from pc_from_image.training.calibration import fit_center_depth, relative_depth_error, split_logs
 
     model, _ = load_model(weights, torch.device("cpu"))
-
-    def logs_of(data: str, split: str, n: int):
-        views = SynthDataset(data, split, preload=False, n_points=1)
-        return center_depth_logs(model, TrainingSamples(Subset(views, evenly_spaced(len(views), n)), model.config))
-
-    fit_logs = logs_of(fit_data, fit_split, items)
+    fit_logs = split_logs(model, fit_data, fit_split, items)
     fits = {
         "head alone": IDENTITY_FIT,
         "stored fit": tuple(model.config.depth.center_depth_fit),
@@ -61,7 +52,7 @@ def rows(weights: str, fit_data: str, items: int, tests: dict[str, str], test_it
         "constant z_c = 3": (0.0, 0.0, float(np.log(3.0))),
     }
     sets = {f"{fit_data} {fit_split} ({fit_logs.head.shape[0]})": fit_logs}
-    sets.update({f"{name} test": logs_of(path, "test", test_items) for name, path in tests.items()})
+    sets.update({f"{name} test": split_logs(model, path, "test", test_items) for name, path in tests.items()})
     return {"fits": {k: list(v) for k, v in fits.items()},
             "errors": {s: {k: relative_depth_error(logs, f) for k, f in fits.items()} for s, logs in sets.items()}}
 

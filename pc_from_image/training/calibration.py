@@ -85,6 +85,21 @@ def center_depth_logs(model: Any, samples: Any, batch_size: int = 16) -> CenterD
     return CenterDepthLogs(np.concatenate(head), np.concatenate(focal), np.concatenate(true))
 
 
+def split_logs(model: Any, data: str | os.PathLike[str], split: str, items: int) -> CenterDepthLogs:
+    """``center_depth_logs`` of ``model`` on ``items`` evenly spaced views (0 = all) of ``data``'s ``split``.
+    Raises ValueError for a split without views."""
+    from torch.utils.data import Subset
+
+    from pc_from_image.data.dataset import SynthDataset
+    from pc_from_image.training.batches import evenly_spaced
+    from pc_from_image.training.samples import TrainingSamples
+
+    views = SynthDataset(data, split, preload=False, n_points=1)
+    if len(views) == 0:
+        raise ValueError(f"{data}: the {split!r} split has no views; pick another --split")
+    return center_depth_logs(model, TrainingSamples(Subset(views, evenly_spaced(len(views), items)), model.config))
+
+
 def calibrate(
     weights: str | os.PathLike[str], data: str | os.PathLike[str], out: str | os.PathLike[str],
     split: str = "val", items: int = 520, dtype: str = "float16",
@@ -95,25 +110,17 @@ def calibrate(
     Returns {"fit", "views", "error_head", "error_stored", "error_fit", "file": export info}: the
     mean relative error of z_c with the head alone, with the checkpoint's stored fit, with the new one."""
     import torch
-    from torch.utils.data import Subset
 
-    from pc_from_image.data.dataset import SynthDataset
     from pc_from_image.models.build import load_model
     from pc_from_image.models.depth import IDENTITY_FIT
-    from pc_from_image.training.batches import evenly_spaced
     from pc_from_image.training.export import export_checkpoint
-    from pc_from_image.training.samples import TrainingSamples
 
     if items != 0 and items < 3:
         raise ValueError(f"items must be 0 (all) or >= 3 (the fit has 3 unknowns), got {items}")
     model, ckpt = load_model(weights, torch.device("cpu"))
     if ckpt["model_kind"] != "pipeline":
         raise ValueError(f"{weights}: only a depth-intermediation checkpoint has a centre head to calibrate (this is {ckpt['model_kind']!r})")
-    views = SynthDataset(data, split, preload=False, n_points=1)
-    if len(views) == 0:
-        raise ValueError(f"{data}: the {split!r} split has no views; pick another --split")
-    samples = TrainingSamples(Subset(views, evenly_spaced(len(views), items)), model.config)
-    logs = center_depth_logs(model, samples)
+    logs = split_logs(model, data, split, items)
     fit = fit_center_depth(logs)
     info = export_checkpoint(weights, out, dtype, {"depth.center_depth_fit": list(fit)})
     return {
