@@ -308,12 +308,14 @@ OMP_NUM_THREADS=2 $P train ${J13/--steps 1800/--steps 900} --lr 2e-5 --seed 2 --
 # ---- Session 14 (docs/results.md section 15) ----
 # The data again on a new machine (27 min with -j 2; the commands of "Session 11, third try" and above):
 #   pcfi meshes import --out data_out/meshes; the three pcfi render calls; pcfi synth (synth13, synth1200); pcfi meshes mix (mixf12)
-# The release's own centre loss on 520 mixf12 val views (the reference row), then a grid centre head fitted alone on the
-# release's frozen encoder with the identity depth fit, mirrored views (two threads, 26 min):
+# Every session-14 run starts from the session-13 file (weights/ holds session 14's since its export below):
+git show 5ab8dce:weights/pcfi-cpu-surface-mix50.pt > runs/rel13.pt
+# Its own centre loss on 520 mixf12 val views (the reference row), then a grid centre head fitted alone on its
+# frozen encoder with the identity depth fit, mirrored views (two threads, 26 min):
 $P train --stage center --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 \
-  --init-from weights/pcfi-cpu-surface-mix50.pt --steps 0 --val-items 520 --preload lazy --no-progress --out runs/center17-release
+  --init-from runs/rel13.pt --steps 0 --val-items 520 --preload lazy --no-progress --out runs/center17-release
 C14="--stage center --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --set depth.center_pool=grid
-   --set depth.center_depth_fit=[1,0,0] --init-from weights/pcfi-cpu-surface-mix50.pt --steps 2500 --batch-size 32 --lr 1e-3
+   --set depth.center_depth_fit=[1,0,0] --init-from runs/rel13.pt --steps 2500 --batch-size 32 --lr 1e-3
    --lr-schedule cosine --warmup-steps 50 --eval-every 500 --val-items 520 --checkpoint-every-s 180 --max-minutes 30
    --preload lazy --no-progress --seed 0 --mirror"
 OMP_NUM_THREADS=2 $P train $C14 --out runs/center17
@@ -332,7 +334,7 @@ O14="--stage joint --preset cpu-surface --set depth.width=0.25 --set depth.flip_
    --set depth.center_depth_fit=$FIT14 --steps 0 --val-items 200 --preload lazy --no-progress"
 for d in synth13 real-meshes; do
   $P train $O14 --data data_out/$d --out runs/val17-j17-$d --init-from runs/j17-flip.pt
-  $P train $O13 --data data_out/$d --out runs/val17-rel-$d --init-from weights/pcfi-cpu-surface-mix50.pt   # the session-13 file
+  $P train $O13 --data data_out/$d --out runs/val17-rel-$d --init-from runs/rel13.pt   # the session-13 file
 done
 for d in synth13 real-meshes; do $P evaluate --weights runs/j17-flip.pt --data data_out/$d $E --out eval_out/s15-j17-$d; done
 $P export runs/joint17/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
@@ -344,8 +346,7 @@ $P export runs/joint17/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
 # The calibration held to a + b = 1 (z_c proportional to fx) against the stored one, on val and test views:
 .venv/bin/python experiments/calibration_fits.py --weights weights/pcfi-cpu-surface-mix50.pt --fit-data data_out/mixf12 --items 520 \
   --test synth13=data_out/synth13 --test real=data_out/real-meshes > docs/results/session14/calibration_fits.md
-# The centre loss on the same 520 val views with each head's calibration on (runs/rel13.pt: the session-13 file):
-git show 5ab8dce:weights/pcfi-cpu-surface-mix50.pt > runs/rel13.pt
+# The centre loss on the same 520 val views with each head's calibration on:
 CL="--stage center --data data_out/mixf12 --preset cpu-surface --set depth.width=0.25 --steps 0 --val-items 520 --preload lazy --no-progress"
 $P train $CL --set 'depth.center_depth_fit=[0.23390841489982284,0.02540004383158645,0.8106217646604362]' --init-from runs/rel13.pt --out runs/center17-release-cal
 $P train $CL --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14 --init-from runs/center17/best.pt --out runs/center17-cal-val
