@@ -16,7 +16,8 @@
 # manylinux_2_28_x86_64 -d .whl trimesh==5.2.5 embreex==4.4.0.post1`). point-cloud-utils is not needed: the
 # depth stage builds no grid encoding.
 # Comes back in $OUT: depth-gpu.pt (fp16 release file of best.pt), log.jsonl, train.log, synth.log.
-# Knobs (environment): MINUTES, STEPS, BATCH, LR, PRESET, SET (a --set override), INIT (checkpoint whose
+# Knobs (environment): MINUTES, STEPS, BATCH, LR, PRESET, SET (--set overrides, whitespace-separated; default: the
+# depth network's width, centre head and centre-depth fit read from INIT, so its depth network fits), INIT (checkpoint whose
 # networks start the run; "" = from scratch), OBJECTS (per category; 200 = data_out/synth13's command, same
 # seed and split rule, so its test objects stay held out), DEVICE (cuda; cpu for the smoke test), WORKERS.
 set -euo pipefail
@@ -28,7 +29,6 @@ STEPS="${STEPS:-6000}"
 BATCH="${BATCH:-64}"
 LR="${LR:-1e-3}"
 PRESET="${PRESET:-cpu-surface}"
-SET="${SET:-depth.width=0.25}"
 INIT="${INIT-weights/pcfi-cpu-surface-mix50.pt}"
 OBJECTS="${OBJECTS:-200}"
 DEVICE="${DEVICE:-cuda}"
@@ -51,7 +51,19 @@ echo "rendered in $(( $(date +%s) - start )) s"
 
 init=()
 [ -n "$INIT" ] && init=(--init-from "$INIT")
-"$PY" -m pc_from_image train --stage depth --data "$DATA" --out "$RUN" --preset "$PRESET" --set "$SET" "${init[@]}" \
+if [ -z "${SET:-}" ] && [ -n "$INIT" ]; then
+    # A run builds its network from --preset and --set, not from INIT's config (docs/training.md): without these
+    # the release's grid centre head would not fit and the depth network would start from scratch.
+    SET="$("$PY" -c "import sys, json
+from pc_from_image.training.checkpoint import load_checkpoint
+d = load_checkpoint(sys.argv[1], map_location='cpu')['config']['model']['depth']
+print(f\"depth.width={d['width']} depth.center_pool={d['center_pool']} depth.center_depth_fit={json.dumps(d['center_depth_fit']).replace(' ', '')}\")" "$INIT")"
+fi
+SET="${SET:-depth.width=0.25}"
+sets=()
+for s in $SET; do sets+=(--set "$s"); done
+echo "overrides: $SET"
+"$PY" -m pc_from_image train --stage depth --data "$DATA" --out "$RUN" --preset "$PRESET" "${sets[@]}" "${init[@]}" \
     --steps "$STEPS" --batch-size "$BATCH" --lr "$LR" --lr-schedule cosine --warmup-steps 100 --eval-every 1000 \
     --val-items 260 --weight depth=0 --weight depth_l1=1 --device "$DEVICE" --num-workers "$WORKERS" \
     --preload memory --max-minutes "$MINUTES" --checkpoint-every-s 60 --no-progress > "$OUT/train.log" 2>&1 || {
