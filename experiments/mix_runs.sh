@@ -351,3 +351,29 @@ CL="--stage center --data data_out/mixf12 --preset cpu-surface --set depth.width
 $P train $CL --set 'depth.center_depth_fit=[0.23390841489982284,0.02540004383158645,0.8106217646604362]' --init-from runs/rel13.pt --out runs/center17-release-cal
 $P train $CL --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14 --init-from runs/center17/best.pt --out runs/center17-cal-val
 $P train $CL --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14 --init-from runs/joint17/best.pt --out runs/center17-joint17
+
+# ---- Session 15 (docs/results.md section 16) ----
+# The data again on a new machine (14 min with -j 2 on this one; the commands of "Session 14"), and two more real-mesh
+# renders (new cameras, materials, lights, backgrounds; same split), pooled into a mix with five renders per model:
+$P render --meshes data_out/meshes --out data_out/real-meshes-s3 --views 12 --size 128 --seed 3 --split-seed 0 -j 2
+$P render --meshes data_out/meshes --out data_out/real-meshes-s4 --views 12 --size 128 --seed 4 --split-seed 0 -j 2
+$P meshes mix --synth data_out/synth1200 --real data_out/real-meshes --real data_out/real-meshes-s1 --real data_out/real-meshes-s2 \
+  --real data_out/real-meshes-s3 --real data_out/real-meshes-s4 --real-share 0.25 --out data_out/mixr5
+# The depth stage from the session-14 release on it (its grid head and fit in the run's config), its start on the
+# same val views, the curve and the per-domain error:
+G15="--preset cpu-surface --set depth.width=0.25 --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14"
+$P train --stage depth --data data_out/mixr5 $G15 --init-from weights/pcfi-cpu-surface-mix50.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth18-start
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5 $G15 --init-from weights/pcfi-cpu-surface-mix50.pt \
+  --steps 6000 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 40 --preload lazy --no-progress --seed 2 --mirror \
+  --out runs/depth18
+.venv/bin/python experiments/curves.py --run runs/depth18-start --run runs/depth18 --metric depth_l1 --flat-plane data_out/mixr5 \
+  --out docs/images/curve_depth18.png > docs/results/session15/curve_depth18.md
+$P export weights/pcfi-cpu-surface-mix50.pt --out runs/rel14-noflip.pt --set depth.flip_test=false   # the start, no flip test
+for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
+  --weights runs/rel14-noflip.pt --weights runs/depth18/best.pt > docs/results/session15/depth_error_d18_$d.md; done
+# The joint stage from it (session 14's recipe, 1 800 steps, seed 3, two threads):
+J15="--stage joint $G15 --steps 1800 --batch-size 8 --lr 4e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0
+   --weight depth_l1=1 --gt-points 4096 --eval-every 450 --val-items 200 --checkpoint-every-s 180 --max-minutes 45 --preload lazy --no-progress --seed 3"
+OMP_NUM_THREADS=2 $P train $J15 --data data_out/mixr5 --out runs/joint18 --init-from runs/depth18/best.pt
