@@ -359,21 +359,32 @@ $P render --meshes data_out/meshes --out data_out/real-meshes-s3 --views 12 --si
 $P render --meshes data_out/meshes --out data_out/real-meshes-s4 --views 12 --size 128 --seed 4 --split-seed 0 -j 2
 $P meshes mix --synth data_out/synth1200 --real data_out/real-meshes --real data_out/real-meshes-s1 --real data_out/real-meshes-s2 \
   --real data_out/real-meshes-s3 --real data_out/real-meshes-s4 --real-share 0.25 --out data_out/mixr5
+# Every session-15 run starts from the session-14 file (weights/ holds session 15's since its export below):
+git show a4ae636:weights/pcfi-cpu-surface-mix50.pt > runs/rel14.pt   # the session-14 file
 # The depth stage from the session-14 release on it (its grid head and fit in the run's config), its start on the
 # same val views, the curve and the per-domain error:
 G15="--preset cpu-surface --set depth.width=0.25 --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14"
-$P train --stage depth --data data_out/mixr5 $G15 --init-from weights/pcfi-cpu-surface-mix50.pt \
+$P train --stage depth --data data_out/mixr5 $G15 --init-from runs/rel14.pt \
   --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth18-start
-OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5 $G15 --init-from weights/pcfi-cpu-surface-mix50.pt \
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5 $G15 --init-from runs/rel14.pt \
   --steps 6000 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 260 \
   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 40 --preload lazy --no-progress --seed 2 --mirror \
   --out runs/depth18
 .venv/bin/python experiments/curves.py --run runs/depth18-start --run runs/depth18 --metric depth_l1 --flat-plane data_out/mixr5 \
   --out docs/images/curve_depth18.png > docs/results/session15/curve_depth18.md
-$P export weights/pcfi-cpu-surface-mix50.pt --out runs/rel14-noflip.pt --set depth.flip_test=false   # the start, no flip test
+$P export runs/rel14.pt --out runs/rel14-noflip.pt --set depth.flip_test=false   # the start (the session-14 file), no flip test
 for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
   --weights runs/rel14-noflip.pt --weights runs/depth18/best.pt > docs/results/session15/depth_error_d18_$d.md; done
 # The joint stage from it (session 14's recipe, 1 800 steps, seed 3, two threads):
 J15="--stage joint $G15 --steps 1800 --batch-size 8 --lr 4e-5 --lr-schedule cosine --warmup-steps 20 --weight chamfer=10 --weight depth=0
    --weight depth_l1=1 --gt-points 4096 --eval-every 450 --val-items 200 --checkpoint-every-s 180 --max-minutes 45 --preload lazy --no-progress --seed 3"
 OMP_NUM_THREADS=2 $P train $J15 --data data_out/mixr5 --out runs/joint18 --init-from runs/depth18/best.pt
+# Its best (step 1 800) with the flip test, picked on 200 val views of each domain against the session-14 file
+# (flip test and the fit on, --steps 0), tested, and released:
+$P export runs/joint18/best.pt --out runs/j18-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do
+  $P train $O14 --data data_out/$d --out runs/val18-j18-$d --init-from runs/j18-flip.pt
+  $P train $O14 --data data_out/$d --out runs/val18-rel-$d --init-from runs/rel14.pt
+done
+for d in synth13 real-meshes; do $P evaluate --weights runs/j18-flip.pt --data data_out/$d $E --out eval_out/s16-j18-$d; done
+$P export runs/joint18/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
