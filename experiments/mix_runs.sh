@@ -388,3 +388,35 @@ for d in synth13 real-meshes; do
 done
 for d in synth13 real-meshes; do $P evaluate --weights runs/j18-flip.pt --data data_out/$d $E --out eval_out/s16-j18-$d; done
 $P export runs/joint18/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+
+# ---- Sessions 16 and 17 (docs/results.md section 17) ----
+# The data again on a new machine (35 min with -j 2; the commands of "Session 15" and above), and a second set of
+# fresh procedural objects pooled in (rifle and airplane gain; every other category is as in mixr5):
+$P synth --out data_out/synth1200s1 -n 1200 --views 12 --size 128 --seed 1 -j 2
+$P meshes mix --synth data_out/synth1200 --synth data_out/synth1200s1 --real data_out/real-meshes --real data_out/real-meshes-s1 \
+  --real data_out/real-meshes-s2 --real data_out/real-meshes-s3 --real data_out/real-meshes-s4 --real-share 0.25 --out data_out/mixr5s
+# Every run starts from the session-15 file (still the release):
+git show cfb8244:weights/pcfi-cpu-surface-mix50.pt > runs/rel15.pt
+$P train --stage depth --data data_out/mixr5s $G15 --init-from runs/rel15.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth19-start
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G15 --init-from runs/rel15.pt \
+  --steps 9000 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 100 --eval-every 1500 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 40 --preload lazy --no-progress --seed 4 --mirror \
+  --out runs/depth19
+.venv/bin/python experiments/curves.py --run runs/depth19-start --run runs/depth19 --metric depth_l1 --flat-plane data_out/mixr5s \
+  --out docs/images/curve_depth19.png > docs/results/session17/curve_depth19.md
+$P export runs/rel15.pt --out runs/rel15-noflip.pt --set depth.flip_test=false
+for d in synth13 real-meshes; do .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val \
+  --weights runs/rel15-noflip.pt --weights runs/depth19/best.pt > docs/results/session17/depth_error_d19_$d.md; done
+for s in train val; do .venv/bin/python experiments/depth_error.py --data data_out/mixr5s --items 260 --split $s \
+  --weights runs/depth19/best.pt > docs/results/session17/depth_error_d19_mixr5s_$s.md; done
+OMP_NUM_THREADS=2 $P train ${J15/--seed 3/--seed 5} --data data_out/mixr5s --out runs/joint19 --init-from runs/depth19/best.pt
+# Its best (step 1 350) with the flip test against the release on 200 val views of each domain (not better on
+# real meshes, so not tested or released):
+$P export runs/joint19/best.pt --out runs/j19-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do
+  $P train $O14 --data data_out/$d --out runs/val19-j19-$d --init-from runs/j19-flip.pt
+  $P train $O14 --data data_out/$d --out runs/val19-rel-$d --init-from runs/rel15.pt
+done
+for r in val19-j19-synth13 val19-rel-synth13 val19-j19-real-meshes val19-rel-real-meshes joint19; do
+  grep '"event": "val"' runs/$r/log.jsonl | sed "s|^{|{\"run\": \"runs/$r\", |"; done > docs/results/session17/val_records.jsonl
