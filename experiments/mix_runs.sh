@@ -420,3 +420,8 @@ for d in synth13 real-meshes; do
 done
 for r in val19-j19-synth13 val19-rel-synth13 val19-j19-real-meshes val19-rel-real-meshes joint19; do
   grep '"event": "val"' runs/$r/log.jsonl | sed "s|^{|{\"run\": \"runs/$r\", |"; done > docs/results/session17/val_records.jsonl
+# PSGN on mixr5, the release's data (as runs/psgn-mixf12 of section 12e; stopped by --max-minutes 20 at step 2 802), tested:
+OMP_NUM_THREADS=2 $P train --stage psgn --preset cpu --init-from weights/psgn-cpu-synth13.pt --batch-size 8 --lr 1e-4 \
+  --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 --checkpoint-every-s 180 --preload lazy --no-progress \
+  --seed 0 --data data_out/mixr5 --out runs/psgn-mixr5 --steps 3000 --max-minutes 20
+for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixr5/best.pt --data data_out/$d $E --out eval_out/s17-psgn-mixr5-$d; done
