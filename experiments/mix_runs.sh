@@ -393,6 +393,14 @@ $P export runs/joint18/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set dep
 # The data again on a new machine (35 min with -j 2; the commands of "Session 15" and above), and a second set of
 # fresh procedural objects pooled in (rifle and airplane gain; every other category is as in mixr5):
 $P synth --out data_out/synth1200s1 -n 1200 --views 12 --size 128 --seed 1 -j 2
+# Other shapes than the --seed 0 set's (section 17's nearest-neighbour distances, both directions, first 4 096 stored points;
+# the last line is two samples of the same object):
+.venv/bin/python -c "
+import numpy as np, torch
+pts = lambda d, c: torch.tensor(np.load(f'data_out/{d}/objects/{c}/{c}-00000.npz')['points'])
+nn = lambda a, b: [round(float(torch.cdist(a, b).min(k).values.mean()), 3) for k in (1, 0)]
+for c in ('airplane', 'rifle', 'chair'): print(c, nn(pts('synth1200', c)[:4096], pts('synth1200s1', c)[:4096]))
+p = pts('synth1200', 'rifle'); print('rifle, same object', nn(p[:4096], p[4096:8192]))"
 $P meshes mix --synth data_out/synth1200 --synth data_out/synth1200s1 --real data_out/real-meshes --real data_out/real-meshes-s1 \
   --real data_out/real-meshes-s2 --real data_out/real-meshes-s3 --real data_out/real-meshes-s4 --real-share 0.25 --out data_out/mixr5s
 # Every run starts from the session-15 file (still the release):
