@@ -433,3 +433,18 @@ OMP_NUM_THREADS=2 $P train --stage psgn --preset cpu --init-from weights/psgn-cp
   --lr-schedule cosine --warmup-steps 100 --eval-every 1000 --val-items 200 --checkpoint-every-s 180 --preload lazy --no-progress \
   --seed 0 --data data_out/mixr5 --out runs/psgn-mixr5 --steps 3000 --max-minutes 20
 for d in synth13 real-meshes; do $P evaluate --weights runs/psgn-mixr5/best.pt --data data_out/$d $E --out eval_out/s17-psgn-mixr5-$d; done
+
+# ---- Session 18 (docs/results.md section 18) ----
+# The data of session 17 survived on this machine. Where the depth error is (silhouette edge, self-occlusion edges,
+# interior; per category; a figure of 8 evenly spaced val views):
+.venv/bin/python experiments/depth_where.py --data data_out/mixr5s --items 260 --weights runs/depth19/best.pt \
+  --figure docs/images/depth_where_d19.png --show 8 > docs/results/session18/depth_where_d19_mixr5s_val.md
+# The depth network at twice the width (Net2WiderNet from depth19's best, float32 so the copy is exact), L1, lr 1e-4:
+$P export runs/depth19/best.pt --out runs/d19w50.pt --dtype float32 --set depth.width=0.5
+G18W="--preset cpu-surface --set depth.width=0.5 --set depth.center_pool=grid --set depth.center_depth_fit=$FIT14"
+$P train --stage depth --data data_out/mixr5s $G18W --init-from runs/d19w50.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth20w-start
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-from runs/d19w50.pt \
+  --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 200 --eval-every 1250 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 100 --preload lazy --no-progress --seed 6 --mirror \
+  --out runs/depth20w

@@ -313,3 +313,46 @@ def test_calibration_fits_rows_score_every_fit_on_every_set(tiny, capsys, monkey
     fit_set = next(iter(report["errors"].values()))  # the fit's own views: least squares in logs beats the head alone there
     assert fit_set["new fit (pcfi calibrate)"] < fit_set["head alone"]
     assert "| mean abs(z_c / true - 1) | head alone |" in out
+
+
+def test_depth_where_buckets_match_a_pixel_loop():
+    import math
+
+    import torch
+
+    from experiments.depth_where import pixel_buckets
+
+    g = torch.Generator().manual_seed(5)
+    mask = torch.zeros(12, 12, dtype=torch.bool)
+    mask[2:11, 1:9] = True
+    gt = torch.rand(12, 12, generator=g) * 0.2
+    gt[:, 6:] += 0.5  # a self-occlusion edge between columns 5 and 6
+    got = pixel_buckets(mask, gt, edge=1.5, jump=0.1)
+    for y in range(12):
+        for x in range(12):
+            if not mask[y, x]:
+                assert got[y, x] == -1
+                continue
+            # distance to the nearest pixel outside the mask (the image border counts as outside)
+            outside = [(yy, xx) for yy in range(-1, 13) for xx in range(-1, 13)
+                       if not (0 <= yy < 12 and 0 <= xx < 12) or not mask[yy, xx]]
+            dist = min(math.hypot(y - yy, x - xx) for yy, xx in outside)
+            near = [float(gt[yy, xx]) for yy in range(y - 1, y + 2) for xx in range(x - 1, x + 2)
+                    if 0 <= yy < 12 and 0 <= xx < 12 and mask[yy, xx]]
+            want = 0 if dist <= 1.5 else 1 if max(near) - min(near) > 0.1 else 2
+            assert got[y, x] == want, (y, x)
+    assert {0, 1, 2} <= set(got.unique().tolist())
+
+
+def test_depth_where_pools_to_depth_errors_mae(tiny):
+    from experiments.depth_error import depth_errors
+    from experiments.depth_where import BUCKETS, depth_where
+
+    data, w = tiny
+    rows, cats, shown, _ = depth_where(w["joint"], str(data), "test", 4, 1.5, 0.1, keep=2)
+    assert sum(rows[b]["pixel_share"] for b in BUCKETS) == pytest.approx(1.0)
+    assert sum(rows[b]["error_share"] for b in BUCKETS) == pytest.approx(1.0)
+    ref = depth_errors(w["joint"], str(data), "test", 4)
+    assert rows["all"]["mae"] == pytest.approx(ref["mae"], rel=1e-5)
+    assert rows["all"]["shape"] == pytest.approx(ref["shape"], rel=1e-5)
+    assert len(shown) == 2 and cats and all(v > 0 for v in cats.values())
