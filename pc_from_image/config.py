@@ -45,6 +45,8 @@ class DepthNetConfig:
     head_channels: tuple[int, ...] = (64, 64, 64)  # hidden 1x1 convs before the final 1-channel depth conv
     center_hidden: int = 256  # hidden width of the centre-head MLP (not scaled by width)
     center_pool: str = "mean"  # centre-head input from the pool5 map: "mean" (global average) | "grid" (the map flattened: where the parts are)
+    offset_head: bool = False  # add one depth offset per view, regressed (MLP) from the pool5 map flattened, to the whole depth map; zero at the start, so switching it on keeps a trained network's output
+    offset_hidden: int = 256  # hidden width of the offset-head MLP (not scaled by width)
     encoder: str = "vgg"  # image encoder: a name in models/encoders.py ENCODERS ("vgg": the VGG-16 above; a checkpoint without the key reads as "vgg")
     center_depth_fit: tuple[float, float, float] = (1.0, 0.0, 0.0)  # (a, b, c): log z_c = a log z_head + b log(2 fx / S) + c, fitted on held-out views by `pcfi calibrate` (identity = the head alone)
     flip_test: bool = False  # in eval mode, average the prediction of the image and of its mirror image (2x the depth cost; no weight changes)
@@ -75,6 +77,10 @@ class DepthNetConfig:
             raise ValueError(f"depth.center_pool must be one of {CENTER_POOLS}, got {self.center_pool!r}")
         if self.center_hidden < 1:
             raise ValueError(f"depth.center_hidden must be >= 1, got {self.center_hidden}")
+        if not isinstance(self.offset_head, bool):
+            raise ValueError(f"depth.offset_head must be true or false, got {self.offset_head!r}")
+        if self.offset_hidden < 1:
+            raise ValueError(f"depth.offset_hidden must be >= 1, got {self.offset_hidden}")
         fit = self.center_depth_fit
         if len(fit) != 3 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in fit) or not fit[0] > 0:
             raise ValueError(f"depth.center_depth_fit must be 3 finite numbers (a, b, c) with a > 0, got {fit}")

@@ -45,7 +45,7 @@ class ModelEntry:
     # equal (stages chain via init_from; training.checkpoint.matching_components). A weight belongs
     # to the longest component its name starts with.
     components: dict[str, tuple[str, ...]]
-    # nested component -> the dotted config fields that shape only it: its parent component still
+    # nested component -> the dotted config fields that shape only it: every other component still
     # fits when only these differ (a new centre head on a trained depth network)
     owned: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
@@ -55,8 +55,9 @@ class ModelEntry:
         return max(hits, key=len) if hits else None
 
     def ignored_fields(self, component: str) -> tuple[str, ...]:
-        """Fields whose differences do not stop ``component`` from fitting: those its nested components own."""
-        return tuple(f for nested, fields in self.owned.items() if self.owner(nested) == component for f in fields)
+        """Fields whose differences do not stop ``component`` from fitting: those the other nested
+        components own (they shape only those; a new offset head leaves the centre head's weights fitting)."""
+        return tuple(f for nested, fields in self.owned.items() if nested != component for f in fields)
 
 
 MODELS: dict[str, ModelEntry] = {}
@@ -80,8 +81,16 @@ def register_model(
 # The builders import their network lazily: reading a checkpoint's header needs none of them.
 @register_model(
     "pipeline",
-    components={"depth_net": ("depth",), "depth_net.center_head": ("depth",), "completion": ("completion_kind", "completion", "pcn")},
-    owned={"depth_net.center_head": ("depth.center_pool", "depth.center_hidden")},
+    components={
+        "depth_net": ("depth",),
+        "depth_net.center_head": ("depth",),
+        "depth_net.offset_head": ("depth",),
+        "completion": ("completion_kind", "completion", "pcn"),
+    },
+    owned={
+        "depth_net.center_head": ("depth.center_pool", "depth.center_hidden"),
+        "depth_net.offset_head": ("depth.offset_head", "depth.offset_hidden"),
+    },
 )
 def _pipeline(model_cfg: ModelConfig) -> nn.Module:
     from pc_from_image.models.pipeline import DepthIntermediationNet

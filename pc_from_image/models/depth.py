@@ -110,6 +110,16 @@ class DepthNet(nn.Module):
         # that the hidden layer receives gradient from the first step.
         nn.init.normal_(self.center_head[-1].weight, std=1e-3)
         nn.init.zeros_(self.center_head[-1].bias)
+        self.offset_head: nn.Sequential | None = None
+        if cfg.offset_head:
+            cells5 = (cfg.input_size // 2 ** len(cfg.stage_sizes)) ** 2
+            self.offset_head = nn.Sequential(
+                nn.Linear(c5 * cells5, cfg.offset_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.offset_hidden, 1)
+            )
+            # Zero output at the start: a trained network given the head computes what it did before;
+            # the last weight still gets gradient, so the head starts learning at once.
+            nn.init.zeros_(self.offset_head[-1].weight)
+            nn.init.zeros_(self.offset_head[-1].bias)
         if cfg.pretrained:
             load_pretrained_encoder(self.encoder, cfg)
 
@@ -162,7 +172,9 @@ class DepthNet(nn.Module):
         """One pass: image (B, 3, S, S), mask (B, 1, S, S) -> (depth_rel (B, 1, S, S), code (B, 3))."""
         skips, x = self.encoder(self._input(image, mask))
         code = self.center_head(center_features(x, self.cfg.center_pool))
+        # The offset head sees where the parts are (the map flattened), whatever the centre head pools.
+        offset = self.offset_head(x.flatten(1))[:, :, None, None] if self.offset_head is not None else 0.0
         for deconv, skip in zip(self.decoder, skips[::-1]):
             x = torch.cat([deconv(x), skip], dim=1)
-        depth = self.head(x) * mask.to(x.dtype)
+        depth = (self.head(x) + offset) * mask.to(x.dtype)
         return depth, code

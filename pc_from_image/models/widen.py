@@ -133,6 +133,9 @@ def widen_depth_net(net: DepthNet, width: float, noise: float = 0.01, seed: int 
         else:  # the final 1-channel conv
             _widen_conv(old_layer, new_layer, cmap, None)
     _widen_center_head(net, wide, pool5)
+    if net.offset_head is not None:
+        cells = net.offset_head[0].weight.shape[1] // net.encoder.out_channels  # always the flattened map
+        _widen_mlp(net.offset_head, wide.offset_head, pool5, cells)
     wide.train(net.training)
     return wide
 
@@ -144,8 +147,13 @@ def _out_channels(block: nn.Sequential) -> int:
 
 def _widen_center_head(net: DepthNet, wide: DepthNet, pool5: ChannelMap) -> None:
     cells = net.center_head[0].weight.shape[1] // net.encoder.out_channels  # 1 (mean) or h * w (grid)
-    # center_features flattens (C, h, w): input index c * cells + p.
+    _widen_mlp(net.center_head, wide.center_head, pool5, cells)
+
+
+def _widen_mlp(old_mlp: nn.Sequential, new_mlp: nn.Sequential, pool5: ChannelMap, cells: int) -> None:
+    """An MLP head (Linear, ReLU, Linear) on the pool5 map pooled to ``cells`` values per channel."""
+    # The map is flattened as (C, h, w): input index c * cells + p.
     old = (pool5.old[:, None] * cells + torch.arange(cells)).flatten()
     count = pool5.count[:, None].expand(-1, cells).flatten()
-    _widen_conv(net.center_head[0], wide.center_head[0], ChannelMap(old, count), None)
-    wide.center_head[2].load_state_dict(net.center_head[2].state_dict())  # hidden width is not scaled
+    _widen_conv(old_mlp[0], new_mlp[0], ChannelMap(old, count), None)
+    new_mlp[2].load_state_dict(old_mlp[2].state_dict())  # hidden width is not scaled

@@ -32,6 +32,7 @@ from torch.utils.data import DataLoader, Dataset, DistributedSampler, Subset
 
 from pc_from_image.config import ModelConfig
 from pc_from_image.losses.joint import LossWeights
+from pc_from_image.models.build import MODELS
 
 # Re-exported: callers (evaluation, experiments/, tests) import these from here.
 from pc_from_image.training.batches import DataLoadError, batch_len, epoch_batches, evenly_spaced, to_device, worker_error_line  # noqa: F401
@@ -192,12 +193,16 @@ class Trainer:
         elif inits:
             takes = choose_init_sources(inits)
             loaded = {c for take in takes for c in take}
+            # A component this network builds no weight for (an offset head that is off) is neither loaded nor fresh.
+            owner = MODELS[self.kind].owner
+            built = {owner(k) for k in self.model.state_dict()}
             reports = []
             for source, take in zip(inits, takes):
                 if take:
                     load_components(self.model, source.ckpt, take, source.path)
                 fresh = sorted((set(source.misfits) | set(source.fits)) - loaded)
-                reports.append({"path": str(source.path), "stage": source.ckpt["stage"], "step": int(source.ckpt["step"]), "loaded": take, "fresh": fresh})
+                reports.append({"path": str(source.path), "stage": source.ckpt["stage"], "step": int(source.ckpt["step"]),
+                                "loaded": [c for c in take if c in built], "fresh": [c for c in fresh if c in built]})
             self.init_report = reports[0] if len(reports) == 1 else reports
         self.model.to(self.device)
         self.params = set_trainable(self.model, self.stage, self.trained_components())

@@ -138,10 +138,10 @@ def _flip_net(tiny, flip: bool) -> DepthNet:
     return DepthNet(dataclasses.replace(tiny.depth, flip_test=flip)).eval()
 
 
-def _asymmetric_input():
+def _asymmetric_input(size: int = 32):
     g = torch.Generator().manual_seed(1)
-    img = torch.randn(2, 3, 32, 32, generator=g)
-    mask = torch.zeros(2, 1, 32, 32)
+    img = torch.randn(2, 3, size, size, generator=g)
+    mask = torch.zeros(2, 1, size, size)
     mask[:, :, 6:26, 3:21] = 1  # off-centre, so the mirror image is a different input
     return img, mask
 
@@ -229,3 +229,34 @@ def test_center_code_is_the_forward_code(tiny, pool, flip):
 def test_center_depth_fit_is_validated(tiny, fit):
     with pytest.raises(ValueError, match="depth.center_depth_fit must be 3 finite numbers"):
         dataclasses.replace(tiny.depth, center_depth_fit=fit).validate()
+
+
+def test_offset_head_starts_as_the_network_without_it_and_adds_one_value_inside_the_mask(tiny):
+    torch.manual_seed(0)
+    plain = DepthNet(dataclasses.replace(tiny.depth, input_size=64)).eval()
+    cfg = dataclasses.replace(tiny.depth, input_size=64, offset_head=True, offset_hidden=8)
+    net = DepthNet(cfg).eval()
+    c5 = net.encoder.out_channels
+    assert net.offset_head[0].in_features == c5 * 4  # the pool5 map flattened, whatever the centre head pools
+    missing, unexpected = net.load_state_dict(plain.state_dict(), strict=False)
+    assert all(k.startswith("offset_head.") for k in missing) and missing and not unexpected
+    img, mask = _asymmetric_input(64)
+    with torch.no_grad():
+        d0, c0 = plain(img, mask)
+        d1, c1 = net(img, mask)
+    torch.testing.assert_close(d1, d0)  # a zero head at the start: nothing changes
+    torch.testing.assert_close(c1, c0)
+    with torch.no_grad():
+        net.offset_head[-1].bias.fill_(0.25)
+        d2, _ = net(img, mask)
+    inside = mask.bool()
+    torch.testing.assert_close(d2[inside], d0[inside] + 0.25)
+    assert (d2[~inside] == 0).all()
+    # the last layer learns from the first step (its weight's gradient is not zero)
+    net.train()
+    net.offset_head[-1].bias.data.zero_()
+    depth, _ = net(img, mask)
+    depth.sum().backward()
+    assert net.offset_head[-1].weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="depth.offset_hidden must be >= 1"):
+        DepthNet(dataclasses.replace(cfg, offset_hidden=0))

@@ -22,14 +22,21 @@ def test_model_kinds_are_registry_entries(tiny):
     cfg = tiny
     assert set(MODELS) >= {"pipeline", "psgn"}
     entry = MODELS["pipeline"]
-    assert entry.components == {"depth_net": ("depth",), "depth_net.center_head": ("depth",), "completion": ("completion_kind", "completion", "pcn")}
+    assert entry.components == {
+        "depth_net": ("depth",),
+        "depth_net.center_head": ("depth",),
+        "depth_net.offset_head": ("depth",),
+        "completion": ("completion_kind", "completion", "pcn"),
+    }
     # a weight belongs to the longest component its name starts with
     assert entry.owner("depth_net.center_head.0.weight") == "depth_net.center_head"
     assert entry.owner("depth_net.encoder.convs.0.weight") == "depth_net" and entry.owner("completion.x") == "completion"
     assert entry.owner("other.x") is None and MODELS["psgn"].owner("anything") == ""
-    # the parent ignores only the fields its nested component owns
-    assert entry.ignored_fields("depth_net") == ("depth.center_pool", "depth.center_hidden")
-    assert entry.ignored_fields("depth_net.center_head") == () == entry.ignored_fields("completion")
+    # a component ignores the fields the other nested components own, never its own
+    head, offset = ("depth.center_pool", "depth.center_hidden"), ("depth.offset_head", "depth.offset_hidden")
+    assert entry.ignored_fields("depth_net") == head + offset == entry.ignored_fields("completion")
+    assert entry.ignored_fields("depth_net.center_head") == offset
+    assert entry.ignored_fields("depth_net.offset_head") == head
     assert type(build_model("pipeline", cfg)).__name__ == "DepthIntermediationNet"
     with pytest.raises(ValueError, match=r"model kind must be one of \('pipeline', 'psgn'"):
         build_model("gan", cfg)
@@ -96,7 +103,7 @@ def test_a_checkpoint_without_the_encoder_key_reads_as_vgg_and_still_matches(tin
     assert ModelConfig.from_dict(ckpt["config"]["model"]).depth.encoder == "vgg"
     assert stored_model_dict(ckpt) == cfg.to_dict()
     check_model_config(ckpt, cfg, "old.pt", "this run")  # no CheckpointError
-    assert matching_components(ckpt, "pipeline", cfg) == (["depth_net", "depth_net.center_head", "completion"], {})
+    assert matching_components(ckpt, "pipeline", cfg) == (["depth_net", "depth_net.center_head", "depth_net.offset_head", "completion"], {})
 
 
 @pytest.mark.skipif(not SHIPPED.is_file(), reason="the shipped weights are not in this checkout")

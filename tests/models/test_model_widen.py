@@ -22,6 +22,9 @@ def _trained_looking(cfg: DepthNetConfig) -> DepthNet:
                 m.weight.uniform_(0.5, 1.5)
                 m.bias.uniform_(-0.5, 0.5)
         net.center_head[-1].weight.normal_()
+        if net.offset_head is not None:
+            net.offset_head[-1].weight.normal_()
+            net.offset_head[-1].bias.fill_(0.3)
     return net
 
 
@@ -33,8 +36,10 @@ def _inputs(s: int) -> tuple[torch.Tensor, torch.Tensor]:
 @pytest.mark.parametrize("norm", ["batch", "none"])
 @pytest.mark.parametrize("pool", ["mean", "grid"])
 @pytest.mark.parametrize("mode", ["eval", "train"])
-def test_widened_depth_net_computes_the_same_function(norm, pool, mode):
-    net = _trained_looking(DepthNetConfig(input_size=32, width=0.0625, center_pool=pool, norm=norm, center_hidden=8))
+@pytest.mark.parametrize("offset", [False, True])
+def test_widened_depth_net_computes_the_same_function(norm, pool, mode, offset):
+    net = _trained_looking(DepthNetConfig(input_size=32, width=0.0625, center_pool=pool, norm=norm, center_hidden=8,
+                                          offset_head=offset, offset_hidden=8))
     getattr(net, mode)()
     wide = widen_depth_net(net, 0.15, noise=0.0)
     assert wide.training == net.training and wide.cfg.width == 0.15

@@ -96,21 +96,25 @@ def test_checkpoint_of_another_preset_gives_a_clear_error(depth_run, tiny_data, 
 def test_matching_components(depth_run, tiny_overrides):
     ckpt = load_checkpoint(depth_run / "last.pt")
     same = model_config_for(TrainConfig(data="d", out="o", overrides=tiny_overrides))
-    assert matching_components(ckpt, "pipeline", same) == (["depth_net", "depth_net.center_head", "completion"], {})
+    assert matching_components(ckpt, "pipeline", same) == (["depth_net", "depth_net.center_head", "depth_net.offset_head", "completion"], {})
     pcn = model_config_for(TrainConfig(stage="pcn", data="d", out="o", overrides=tiny_overrides))
     ok, bad = matching_components(ckpt, "pipeline", pcn)
-    assert ok == ["depth_net", "depth_net.center_head"] and bad["completion"] == ["completion_kind ('grid' vs 'pcn')"]
+    assert ok == ["depth_net", "depth_net.center_head", "depth_net.offset_head"] and bad["completion"] == ["completion_kind ('grid' vs 'pcn')"]
     ok, bad = matching_components(ckpt, "psgn", same)
     assert ok == [] and "model kind" in bad[""][0]
     # how key points are picked shapes no weight: it may differ; a weight-shaping field may not
     spread = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "completion.keypoint_pool": 2.0}))
-    assert matching_components(ckpt, "pipeline", spread) == (["depth_net", "depth_net.center_head", "completion"], {})
+    assert matching_components(ckpt, "pipeline", spread) == (["depth_net", "depth_net.center_head", "depth_net.offset_head", "completion"], {})
     wider = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "completion.width": 0.125}))
-    assert matching_components(ckpt, "pipeline", wider)[0] == ["depth_net", "depth_net.center_head"]
+    assert matching_components(ckpt, "pipeline", wider)[0] == ["depth_net", "depth_net.center_head", "depth_net.offset_head"]
     # a new centre head: the rest of the depth network still fits, the head does not
     grid = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "depth.center_pool": "grid"}))
     ok, bad = matching_components(ckpt, "pipeline", grid)
-    assert ok == ["depth_net", "completion"] and bad == {"depth_net.center_head": ["depth.center_pool ('mean' vs 'grid')"]}
+    assert ok == ["depth_net", "depth_net.offset_head", "completion"] and bad == {"depth_net.center_head": ["depth.center_pool ('mean' vs 'grid')"]}
+    # a new offset head: everything else fits, the centre head included
+    offset = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "depth.offset_head": True}))
+    ok, bad = matching_components(ckpt, "pipeline", offset)
+    assert ok == ["depth_net", "depth_net.center_head", "completion"] and bad == {"depth_net.offset_head": ["depth.offset_head (False vs True)"]}
     # a change in what the head reads from (the encoder) is a misfit of both
     narrow = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "depth.width": 0.125}))
     assert matching_components(ckpt, "pipeline", narrow)[0] == ["completion"]
@@ -121,7 +125,7 @@ def test_load_components_leaves_a_nested_misfit_alone(depth_run, tiny_overrides)
     # the new network's own (differently shaped: a wider hidden layer) initial weights.
     ckpt = load_checkpoint(depth_run / "last.pt")
     wide_head = model_config_for(TrainConfig(data="d", out="o", overrides={**tiny_overrides, "depth.center_hidden": 16}))
-    assert matching_components(ckpt, "pipeline", wide_head)[0] == ["depth_net", "completion"]
+    assert matching_components(ckpt, "pipeline", wide_head)[0] == ["depth_net", "depth_net.offset_head", "completion"]
     model = build_model("pipeline", wide_head)
     head_before = {k: v.clone() for k, v in model.state_dict().items() if k.startswith("depth_net.center_head.")}
     load_components(model, ckpt, ["depth_net", "completion"], depth_run / "last.pt")
