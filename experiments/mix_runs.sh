@@ -448,3 +448,16 @@ OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-fro
   --steps 10000 --batch-size 8 --lr 1e-4 --lr-schedule cosine --warmup-steps 200 --eval-every 1250 --val-items 260 \
   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 100 --preload lazy --no-progress --seed 6 --mirror \
   --out runs/depth20w
+
+# ---- Session 19 (docs/results.md section 18) ----
+# The data again on a new machine (the commands of "Sessions 16 and 17" and above), then every run from the
+# session-15 file (still the release):
+git show cfb8244:weights/pcfi-cpu-surface-mix50.pt > runs/rel15.pt
+# The offset head (zero at the start, so its start is depth19's: checked on the same val views), then depth19's
+# recipe exactly (same seed, so the same batches) with the head on, for a controlled pair with runs/depth19:
+$P train --stage depth --data data_out/mixr5s $G15 --set depth.offset_head=true --init-from runs/rel15.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth20o-start
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G15 --set depth.offset_head=true --init-from runs/rel15.pt \
+  --steps 9000 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 100 --eval-every 1500 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 50 --preload lazy --no-progress --seed 4 --mirror \
+  --out runs/depth20o
