@@ -449,15 +449,42 @@ OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-fro
   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 100 --preload lazy --no-progress --seed 6 --mirror \
   --out runs/depth20w
 
-# ---- Session 19 (docs/results.md section 18) ----
+# ---- Sessions 19 and 20 (docs/results.md section 18) ----
 # The data again on a new machine (the commands of "Sessions 16 and 17" and above), then every run from the
 # session-15 file (still the release):
 git show cfb8244:weights/pcfi-cpu-surface-mix50.pt > runs/rel15.pt
 # The offset head (zero at the start, so its start is depth19's: checked on the same val views), then depth19's
-# recipe exactly (same seed, so the same batches) with the head on, for a controlled pair with runs/depth19:
+# recipe exactly (same seed, so the same batches) with the head on, for a controlled pair with runs/depth19
+# (stopped by hand at step 4 516, after three val points that matched depth19's):
 $P train --stage depth --data data_out/mixr5s $G15 --set depth.offset_head=true --init-from runs/rel15.pt \
   --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth20o-start
 OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G15 --set depth.offset_head=true --init-from runs/rel15.pt \
   --steps 9000 --batch-size 8 --lr 3e-5 --lr-schedule cosine --warmup-steps 100 --eval-every 1500 --val-items 260 \
   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 50 --preload lazy --no-progress --seed 4 --mirror \
   --out runs/depth20o
+.venv/bin/python experiments/curves.py --run runs/depth20o-start --run runs/depth20o --metric depth_l1 --flat-plane data_out/mixr5s \
+  --out docs/images/curve_depth20o.png > docs/results/session20/curve_depth20o.md
+# What the offset head outputs after 4 516 steps (its checkpoint at the stop), on the 260 val views:
+.venv/bin/python -c "
+import torch
+from pc_from_image.data.dataset import SynthDataset
+from pc_from_image.models.build import load_model
+from pc_from_image.training.loop import evenly_spaced
+from pc_from_image.training.samples import TrainingSamples
+model, _ = load_model('runs/depth20o/last.pt', torch.device('cpu')); model.eval(); net = model.depth_net
+s = TrainingSamples(SynthDataset('data_out/mixr5s', 'val', preload=False, n_points=1), model.config)
+with torch.no_grad():
+    o = torch.cat([net.offset_head(net.encoder(net._input(s[i]['image'][None], s[i]['mask'][None]))[1].flatten(1))[:, 0]
+                   for i in evenly_spaced(len(s), 260)])
+print('mean', round(float(o.mean()), 4), 'mean |.|', round(float(o.abs().mean()), 4), 'std', round(float(o.std()), 4))"
+# Whether the image tells each view's remaining offset at all: a ridge probe from the release's pool5 map:
+.venv/bin/python experiments/offset_probe.py --data data_out/mixr5s --weights runs/rel15.pt --train-items 4000 --items 260 \
+  > docs/results/session20/offset_probe_rel15_mixr5s_val.md
+# The depth network at twice the width again (session 18's run was lost), from the release, at a lower rate:
+$P export runs/rel15.pt --out runs/rel15w50.pt --dtype float32 --set depth.width=0.5
+$P train --stage depth --data data_out/mixr5s $G18W --init-from runs/rel15w50.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/depth21w-start
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-from runs/rel15w50.pt \
+  --steps 6500 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 200 --eval-every 1000 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 62 --preload lazy --no-progress --seed 8 --mirror \
+  --out runs/depth21w

@@ -356,3 +356,103 @@ def test_depth_where_pools_to_depth_errors_mae(tiny):
     assert rows["all"]["mae"] == pytest.approx(ref["mae"], rel=1e-5)
     assert rows["all"]["shape"] == pytest.approx(ref["shape"], rel=1e-5)
     assert len(shown) == 2 and cats and all(v > 0 for v in cats.values())
+
+
+# the primal branch (N >= F) with and without the penalty, the dual one (N < F) with it
+@pytest.mark.parametrize("n, f, lam", [(40, 6, 0.0), (40, 6, 3.0), (5, 9, 3.0)])
+def test_ridge_fit_matches_an_augmented_least_squares(n, f, lam):
+    from experiments.offset_probe import ridge_fit
+
+    rng = np.random.default_rng(n + f)
+    x, y = rng.normal(size=(n, f)) + 2.0, rng.normal(size=n)
+    w, b = ridge_fit(x, y, lam)
+    # the same objective as one least-squares problem: columns [x, 1], sqrt(lam) rows on w only
+    a = np.vstack([np.hstack([x, np.ones((n, 1))]), np.hstack([np.sqrt(lam) * np.eye(f), np.zeros((f, 1))])])
+    ref = np.linalg.lstsq(a, np.concatenate([y, np.zeros(f)]), rcond=None)[0]
+    np.testing.assert_allclose(w, ref[:f], rtol=1e-7, atol=1e-9)
+    assert b == pytest.approx(ref[f], rel=1e-7, abs=1e-9)
+
+
+def test_ridge_fit_rejects_bad_shapes():
+    from experiments.offset_probe import ridge_fit
+
+    with pytest.raises(ValueError, match=r"x must be \(N, F\)"):
+        ridge_fit(np.zeros((4, 2)), np.zeros(3), 1.0)
+    with pytest.raises(ValueError, match="lam must be >= 0"):
+        ridge_fit(np.zeros((4, 2)), np.zeros(4), -1.0)
+
+
+def test_offset_probe_recovers_an_offset_the_features_hold():
+    import torch
+
+    from experiments.offset_probe import probe
+
+    rng = np.random.default_rng(0)
+
+    def records(n):
+        out = []
+        for _ in range(n):
+            feats = rng.normal(size=5)
+            shift = 0.3 * feats[0] - 0.2 * feats[3]
+            gt = torch.tensor(rng.normal(size=7))
+            out.append((feats, feats[:2], shift, gt - shift, gt))
+        return out
+
+    r = probe(records(200), records(50), 0, [1e-3, 1.0])
+    assert r["offset r2"] > 0.999
+    assert r["mae + true offset"] == pytest.approx(0.0, abs=1e-12)
+    assert r["mae + probe offset"] < 0.01 * r["mae"]
+    # features 1 hold only one of the two terms: the probe explains part of the offset, not all of it
+    part = probe(records(200), records(50), 1, [1e-3, 1.0])
+    assert 0.3 < part["offset r2"] < 0.95
+
+
+def test_fit_views_avoid_the_scored_objects():
+    from experiments.offset_probe import fit_views
+
+    got = fit_views(30, 3, [0, 14, 29], 5)
+    pool = [i for i in range(30) if i // 3 not in {0, 4, 9}]
+    assert len(got) == 5 and set(got) <= set(pool) and got == sorted(got)
+    assert got[0] == pool[0] and got[-1] == pool[-1]
+    assert fit_views(6, 3, [0, 5], 4) == []
+
+
+@pytest.fixture(scope="module")
+def six_objects(tmp_path_factory):
+    import dataclasses
+
+    from evaluation_helpers import CATEGORIES, VIEWS
+    from pc_from_image.data.config import SplitConfig, SynthConfig
+    from pc_from_image.data.synth import synthesize
+
+    root = tmp_path_factory.mktemp("probe") / "synth"
+    base = SynthConfig()
+    synthesize(root, SynthConfig(seed=1, size=32, objects_per_category=3, categories=CATEGORIES,
+                                 camera=dataclasses.replace(base.camera, views=VIEWS), split=SplitConfig(train=0.0, val=0.0, rule="sorted")))
+    return root
+
+
+def test_offset_probe_scores_as_depth_errors_on_the_same_views(six_objects, tiny, capsys):
+    import offset_probe
+    from experiments.depth_error import depth_errors
+
+    _, w = tiny
+    offset_probe.main(["--data", str(six_objects), "--weights", str(w["joint"]), "--split", "test", "--fit-split", "test",
+                       "--items", "2", "--train-items", "10"])
+    out = capsys.readouterr().out
+    report = json.loads(out[: out.index("\n}\n") + 2])
+    ref = depth_errors(w["joint"], str(six_objects), "test", 2)
+    for row in report["probes"].values():
+        assert row["mae"] == pytest.approx(ref["mae"], rel=1e-6)
+        assert row["mae + true offset"] == pytest.approx(ref["offset"], rel=1e-6)
+    assert "| pool5 map flattened |" in out and report["fit views"] == 10 and report["views"] == 2
+
+
+def test_offset_probe_needs_five_fit_views():
+    import torch
+
+    from experiments.offset_probe import probe
+
+    rec = (np.zeros(3), np.zeros(2), 0.0, torch.zeros(2), torch.zeros(2))
+    with pytest.raises(ValueError, match="at least 5 fit views"):
+        probe([rec] * 4, [rec], 0, [1.0])
