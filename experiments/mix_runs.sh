@@ -488,3 +488,12 @@ OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-fro
   --steps 6500 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 200 --eval-every 1000 --val-items 260 \
   --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 62 --preload lazy --no-progress --seed 8 --mirror \
   --out runs/depth21w
+# (stopped by --max-minutes at step 4 592, then resumed to the end: the budget counts the time already trained)
+OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-from runs/rel15w50.pt \
+  --steps 6500 --batch-size 8 --lr 5e-5 --lr-schedule cosine --warmup-steps 200 --eval-every 1000 --val-items 260 \
+  --weight depth=0 --weight depth_l1=1 --checkpoint-every-s 180 --max-minutes 80 --preload lazy --no-progress --seed 8 --mirror \
+  --out runs/depth21w --resume
+.venv/bin/python experiments/curves.py --run runs/depth21w-start --run runs/depth21w --metric depth_l1 --flat-plane data_out/mixr5s \
+  --out docs/images/curve_depth21w.png > docs/results/session20/curve_depth21w.md
+# Kept for the next session's joint stage (the machine may not come back), not a release:
+$P export runs/depth21w/best.pt --out weights/pcfi-cpu-surface-w50-depth.pt --set depth.flip_test=true
