@@ -497,3 +497,5 @@ OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-fro
   --out docs/images/curve_depth21w.png > docs/results/session20/curve_depth21w.md
 # Kept for the next session's joint stage (the machine may not come back), not a release:
 $P export runs/depth21w/best.pt --out weights/pcfi-cpu-surface-w50-depth.pt --set depth.flip_test=true
+$P train --stage depth --data data_out/mixr5s $G18W --init-from weights/pcfi-cpu-surface-w50-depth.pt \
+  --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/w50-file-check
