@@ -59,18 +59,15 @@ def fit_views(n: int, views: int, scored: list[int], items: int) -> list[int]:
     return [pool[j] for j in evenly_spaced(len(pool), items)]
 
 
-def view_records(weights: str, data: str, split: str, pick):
+def view_records(model, data: str, split: str, pick):
     """Per view: (pool5 map flattened (F,), its cell mean (C,), offset, pred (M,), gt (M,)) for the views
-    ``pick(n views, views per object)`` returns, eval mode; pred and gt are the masked relative depths (float64
-    tensors)."""
+    ``pick(n views, views per object)`` returns, ``model`` (a loaded pipeline) in eval mode; pred and gt are
+    the masked relative depths (float64 tensors)."""
     import torch
 
     from pc_from_image.data.dataset import SynthDataset
-    from pc_from_image.models.build import load_model
     from pc_from_image.training.samples import TrainingSamples
 
-    model, _ = load_model(weights, torch.device("cpu"))
-    model.eval()
     net = model.depth_net
     dataset = SynthDataset(data, split, preload=False, n_points=1)
     samples = TrainingSamples(dataset, model.config)
@@ -136,15 +133,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--train-items", type=int, default=2000, help="evenly spaced --fit-split views to fit on")
     ap.add_argument("--lambdas", type=float, nargs="+", default=[1.0, 10.0, 100.0, 1e3, 1e4, 1e5])
     args = ap.parse_args(argv)
+    import torch
+
+    from pc_from_image.models.build import load_model
     from pc_from_image.training.loop import evenly_spaced
 
+    model, _ = load_model(args.weights, torch.device("cpu"))
+    model.eval()
     scored = lambda n, views: list(evenly_spaced(n, args.items))  # noqa: E731
     if args.fit_split == args.split:
         fitted = lambda n, views: fit_views(n, views, scored(n, views), args.train_items)  # noqa: E731
     else:
         fitted = lambda n, views: list(evenly_spaced(n, args.train_items))  # noqa: E731
-    train = view_records(args.weights, args.data, args.fit_split, fitted)
-    test = view_records(args.weights, args.data, args.split, scored)
+    train = view_records(model, args.data, args.fit_split, fitted)
+    test = view_records(model, args.data, args.split, scored)
     rows = {name: probe(train, test, k, args.lambdas) for k, name in enumerate(("pool5 map flattened", "pool5 cell mean"))}
     print(json.dumps({"weights": args.weights, "data": args.data, "split": args.split, "fit split": args.fit_split, "fit views": len(train),
                       "views": len(test), "probes": rows}, indent=1))

@@ -102,9 +102,9 @@ class DepthNet(nn.Module):
         head.append(nn.Conv2d(cin, 1, 1))
         self.head = nn.Sequential(*head)
         c5 = self.encoder.out_channels
-        cells = (cfg.input_size // 2 ** len(cfg.stage_sizes)) ** 2 if cfg.center_pool == "grid" else 1
+        cells5 = (cfg.input_size // 2 ** len(cfg.stage_sizes)) ** 2  # cells of the pool5 map
         self.center_head = nn.Sequential(
-            nn.Linear(c5 * cells, cfg.center_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.center_hidden, 3)
+            nn.Linear(c5 * (cells5 if cfg.center_pool == "grid" else 1), cfg.center_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.center_hidden, 3)
         )
         # Start near the rule's prior (crop centre, z_c = 2 fx / S); weights small but not zero so
         # that the hidden layer receives gradient from the first step.
@@ -112,7 +112,6 @@ class DepthNet(nn.Module):
         nn.init.zeros_(self.center_head[-1].bias)
         self.offset_head: nn.Sequential | None = None
         if cfg.offset_head:
-            cells5 = (cfg.input_size // 2 ** len(cfg.stage_sizes)) ** 2
             self.offset_head = nn.Sequential(
                 nn.Linear(c5 * cells5, cfg.offset_hidden), nn.ReLU(inplace=True), nn.Linear(cfg.offset_hidden, 1)
             )

@@ -132,10 +132,10 @@ def widen_depth_net(net: DepthNet, width: float, noise: float = 0.01, seed: int 
             cmap = _widen_block(old_layer, new_layer, cmap, g, noise)
         else:  # the final 1-channel conv
             _widen_conv(old_layer, new_layer, cmap, None)
-    _widen_center_head(net, wide, pool5)
-    if net.offset_head is not None:
-        cells = net.offset_head[0].weight.shape[1] // net.encoder.out_channels  # always the flattened map
-        _widen_mlp(net.offset_head, wide.offset_head, pool5, cells)
+    for old_mlp, new_mlp in ((net.center_head, wide.center_head), (net.offset_head, wide.offset_head)):
+        if old_mlp is not None:  # the offset head is optional
+            cells = old_mlp[0].weight.shape[1] // net.encoder.out_channels  # 1 (mean pool) or h * w (the map flattened)
+            _widen_mlp(old_mlp, new_mlp, pool5, cells)
     wide.train(net.training)
     return wide
 
@@ -143,11 +143,6 @@ def widen_depth_net(net: DepthNet, width: float, noise: float = 0.01, seed: int 
 def _out_channels(block: nn.Sequential) -> int:
     conv = block[0]
     return conv.weight.shape[1] if isinstance(conv, nn.ConvTranspose2d) else conv.weight.shape[0]
-
-
-def _widen_center_head(net: DepthNet, wide: DepthNet, pool5: ChannelMap) -> None:
-    cells = net.center_head[0].weight.shape[1] // net.encoder.out_channels  # 1 (mean) or h * w (grid)
-    _widen_mlp(net.center_head, wide.center_head, pool5, cells)
 
 
 def _widen_mlp(old_mlp: nn.Sequential, new_mlp: nn.Sequential, pool5: ChannelMap, cells: int) -> None:
