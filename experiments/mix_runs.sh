@@ -499,3 +499,41 @@ OMP_NUM_THREADS=2 $P train --stage depth --data data_out/mixr5s $G18W --init-fro
 $P export runs/depth21w/best.pt --out weights/pcfi-cpu-surface-w50-depth.pt --set depth.flip_test=true
 $P train --stage depth --data data_out/mixr5s $G18W --init-from weights/pcfi-cpu-surface-w50-depth.pt \
   --steps 0 --val-items 260 --weight depth=0 --weight depth_l1=1 --preload lazy --no-progress --seed 0 --out runs/w50-file-check
+
+# ---- Session 21 (docs/results.md section 19) ----
+# The widened depth network left out of weights/ at this session's release (its file as session 20 committed it):
+git show 4359dce:weights/pcfi-cpu-surface-w50-depth.pt > weights/pcfi-cpu-surface-w50-depth.pt
+# The joint stage at depth.width=0.5, from the widened depth network kept in weights/ by session 20, on the data it was
+# trained on (mixr5s), session 15's joint recipe (J15 above) with a new seed and a longer budget (58 min here, joint19 took 42 min):
+OMP_NUM_THREADS=2 $P train $J15 --set depth.width=0.5 --max-minutes 70 --seed 5 --data data_out/mixr5s --out runs/joint21w \
+  --init-from weights/pcfi-cpu-surface-w50-depth.pt
+$P export runs/joint21w/best.pt --out runs/j21w-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do
+  $P train $O14 --set depth.width=0.5 --data data_out/$d --out runs/val21-j21w-$d --init-from runs/j21w-flip.pt
+done
+# Its start (the widened depth network with the release's completion) and the release, on the same views; the depth
+# error of both depth networks per domain:
+for d in synth13 real-meshes; do
+  $P train $O14 --set depth.width=0.5 --data data_out/$d --out runs/val21-w50depth-$d --init-from weights/pcfi-cpu-surface-w50-depth.pt
+  $P train $O14 --data data_out/$d --out runs/val21-rel-$d --init-from runs/rel15.pt
+  .venv/bin/python experiments/depth_error.py --data data_out/$d --items 260 --split val --weights runs/rel15.pt \
+    --weights weights/pcfi-cpu-surface-w50-depth.pt > docs/results/session21/depth_error_w50_$d.md
+done
+# The same on mixr5 (the release's joint data: 43 % real-mesh train objects against mixr5s's 36 %), same seed:
+$P meshes mix --synth data_out/synth1200 --real data_out/real-meshes --real data_out/real-meshes-s1 --real data_out/real-meshes-s2 \
+  --real data_out/real-meshes-s3 --real data_out/real-meshes-s4 --real-share 0.25 --out data_out/mixr5
+OMP_NUM_THREADS=2 $P train $J15 --set depth.width=0.5 --max-minutes 62 --seed 5 --data data_out/mixr5 --out runs/joint21m \
+  --init-from weights/pcfi-cpu-surface-w50-depth.pt
+$P export runs/joint21m/best.pt --out runs/j21m-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do
+  $P train $O14 --set depth.width=0.5 --data data_out/$d --out runs/val21-j21m-$d --init-from runs/j21m-flip.pt
+done
+# Better than the release on both val domains, so tested, and better on every test metric of both: released
+for d in synth13 real-meshes; do $P evaluate --weights runs/j21m-flip.pt --data data_out/$d $E --out eval_out/s21-j21m-$d; done
+$P export runs/joint21m/best.pt --out weights/pcfi-cpu-surface-mix50.pt --set depth.flip_test=true
+git rm weights/pcfi-cpu-surface-w50-depth.pt   # its joint stage is the release now
+for r in val21-rel-synth13 val21-rel-real-meshes val21-w50depth-synth13 val21-w50depth-real-meshes val21-j21w-synth13 \
+  val21-j21w-real-meshes val21-j21m-synth13 val21-j21m-real-meshes joint21w joint21m; do
+  grep '"event": "val"' runs/$r/log.jsonl | sed "s|^{|{\"run\": \"runs/$r\", |"; done > docs/results/session21/val_records.jsonl
+# One photo through model.reconstruct, two threads, the session-15 file against this one (median of 7, twice each):
+.venv/bin/python experiments/reconstruct_speed.py runs/rel15.pt runs/j21m-flip.pt runs/rel15.pt runs/j21m-flip.pt
