@@ -537,3 +537,12 @@ for r in val21-rel-synth13 val21-rel-real-meshes val21-w50depth-synth13 val21-w5
   grep '"event": "val"' runs/$r/log.jsonl | sed "s|^{|{\"run\": \"runs/$r\", |"; done > docs/results/session21/val_records.jsonl
 # One photo through model.reconstruct, two threads, the session-15 file against this one (median of 7, twice each):
 .venv/bin/python experiments/reconstruct_speed.py runs/rel15.pt runs/j21m-flip.pt runs/rel15.pt runs/j21m-flip.pt
+# 900 more joint steps from the release's run at half its rate (seed 6), picked on val as above (not better on both: not tested):
+OMP_NUM_THREADS=2 $P train $J15 --set depth.width=0.5 --steps 900 --lr 2e-5 --max-minutes 28 --seed 6 --data data_out/mixr5 \
+  --out runs/joint21c --init-from runs/joint21m/best.pt
+$P export runs/joint21c/best.pt --out runs/j21c-flip.pt --set depth.flip_test=true
+for d in synth13 real-meshes; do
+  $P train $O14 --set depth.width=0.5 --data data_out/$d --out runs/val21-j21c-$d --init-from runs/j21c-flip.pt
+done
+for r in val21-j21c-synth13 val21-j21c-real-meshes joint21c; do
+  grep '"event": "val"' runs/$r/log.jsonl | sed "s|^{|{\"run\": \"runs/$r\", |"; done >> docs/results/session21/val_records.jsonl
