@@ -535,8 +535,8 @@ git rm weights/pcfi-cpu-surface-w50-depth.pt   # its joint stage is the release 
 for r in val21-rel-synth13 val21-rel-real-meshes val21-w50depth-synth13 val21-w50depth-real-meshes val21-j21w-synth13 \
   val21-j21w-real-meshes val21-j21m-synth13 val21-j21m-real-meshes joint21w joint21m; do
   grep '"event": "val"' runs/$r/log.jsonl | sed "s|^{|{\"run\": \"runs/$r\", |"; done > docs/results/session21/val_records.jsonl
-# One photo through model.reconstruct, two threads, the session-15 file against this one (median of 7, twice each):
-.venv/bin/python experiments/reconstruct_speed.py runs/rel15.pt runs/j21m-flip.pt runs/rel15.pt runs/j21m-flip.pt
+# One photo through model.reconstruct, two threads, the session-15 file against this one (medians of 14, rotating order):
+.venv/bin/python experiments/reconstruct_speed.py runs/rel15.pt weights/pcfi-cpu-surface-mix50.pt
 # 900 more joint steps from the release's run at half its rate (seed 6), picked on val as above (not better on both: not tested):
 OMP_NUM_THREADS=2 $P train $J15 --set depth.width=0.5 --steps 900 --lr 2e-5 --max-minutes 28 --seed 6 --data data_out/mixr5 \
   --out runs/joint21c --init-from runs/joint21m/best.pt

@@ -1,5 +1,6 @@
 """Seconds per photo through `model.reconstruct` (examples/chair.jpg, batch 1, two threads) for
-each checkpoint given: one warm-up call, then the median and minimum of seven. A quick side-by-side
+each checkpoint given, timed in a rotating order by bench.timing.interleaved_ms so that all see the
+same machine load: one warm-up call each, then the median of ``--repeats``. A quick side-by-side
 of two releases on one machine; `make bench` holds the project's timed rows.
 
     python experiments/reconstruct_speed.py runs/old.pt weights/pcfi-cpu-surface-mix50.pt
@@ -8,31 +9,33 @@ of two releases on one machine; `make bench` holds the project's timed rows.
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+import sys
+from pathlib import Path
 
-import torch
+if __package__ in (None, ""):
+    sys.path[0] = str(Path(__file__).resolve().parents[1])
 
-import pc_from_image as pcfi
+from bench.machine import REPO  # noqa: E402
+from bench.timing import interleaved_ms  # noqa: E402
 
-PHOTO, MASK = "examples/chair.jpg", "examples/masks/chair.png"
+PHOTO, MASK = REPO / "examples" / "chair.jpg", REPO / "examples" / "masks" / "chair.png"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("weights", nargs="+", help="checkpoints, in order (repeat one to interleave runs)")
-    parser.add_argument("--repeats", type=int, default=7, help="timed calls per checkpoint")
+    parser.add_argument("weights", nargs="+", help="checkpoints to compare")
+    parser.add_argument("--repeats", type=int, default=14, help="timed calls per checkpoint")
     args = parser.parse_args()
+    import torch
+
+    import pc_from_image as pcfi
+
     torch.set_num_threads(2)
-    for path in args.weights:
-        model = pcfi.load(path, device="cpu")
-        model.reconstruct(PHOTO, mask=MASK)
-        times = []
-        for _ in range(args.repeats):
-            start = time.perf_counter()
-            model.reconstruct(PHOTO, mask=MASK)
-            times.append(time.perf_counter() - start)
-        print(f"{path}: median {statistics.median(times):.3f} s, min {min(times):.3f} s per photo")
+    models = {path: pcfi.load(path, device="cpu") for path in args.weights}
+    fns = {path: (lambda m=model: m.reconstruct(PHOTO, mask=MASK)) for path, model in models.items()}
+    medians, rows = interleaved_ms(fns, args.repeats)
+    for path, ms in medians.items():
+        print(f"{path}: median {ms / 1e3:.3f} s, min {min(r[path] for r in rows) / 1e3:.3f} s per photo ({args.repeats} calls)")
 
 
 if __name__ == "__main__":
